@@ -148,7 +148,7 @@ def fig11():
 def fig10b():
     import jax.numpy as jnp
 
-    from floodjax.sweep import detect_period
+    from floodjax.sweep import SweepOptions, detect_period
 
     omegas = np.array([4.0, 4.25, 4.5, 4.75, 5.0])
     A1 = np.round(np.arange(0.02, 0.4501, 0.01), 3)
@@ -156,7 +156,8 @@ def fig10b():
     heel = max(e.phi for e in fj.static_equilibria(params_of(A0=0.0, A1=0.0)) if e.stable)
     found = {}
     for label, u0 in (("heel", np.array([heel, 0, 0, 0])), ("upright", np.array([0.02, 0, 0, 0]))):
-        sw = fj.brute_force_sweep(fj.FloodedShip(), p, "A1", A1, u0=u0, n_transient=300, n_samples=64)
+        sw = fj.brute_force_sweep(fj.FloodedShip(), p, "A1", A1, u0=u0,
+                                  options=SweepOptions(n_transient=300, n_samples=64))
         smp = np.asarray(sw.samples)  # (S, V, K, n)
         S, V, K, n = smp.shape
         per = np.asarray(detect_period(jnp.asarray(smp.transpose(2, 3, 0, 1).reshape(K, n, S * V)), max_period=16,

@@ -85,10 +85,15 @@ def main():
     out["pareto"] = front
 
     # 3. elasticities of the three bifurcation values to every parameter
-    sens = sensitivities(model, pcal, targets, states=res.target_states, system=system)
-    print("\nelasticities (theta/v) dv/dtheta at the calibrated point:")
-    print(sens.table())
-    out["sensitivities"] = sens.summary()
+    sens = None
+    if not QUICK:
+        sens = sensitivities(model, pcal, targets, states=res.target_states, system=system)
+        print("\nelasticities (theta/v) dv/dtheta at the calibrated point:")
+        print(sens.table())
+        cols = [j for j, nm in enumerate(sens.parameters) if nm in ("c1", "psi")]
+        for j in cols:
+            print(f"  d/d{sens.parameters[j]} (raw, the value is 0): {np.round(sens.jacobian[:, j], 4).tolist()}")
+        out["sensitivities"] = sens.summary()
 
     # 4. design: the roll damping that moves H1 up to the Fig. 13 wave (A1 = 0.6)
     design = None
@@ -112,7 +117,8 @@ def main():
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(13, 4.5), gridspec_kw={"width_ratios": [2, 1]})
-    plot_elasticities(sens, ax=axes[0], title="elasticities of the Fig. 12c bifurcation values (calibrated ship)")
+    if sens is not None:
+        plot_elasticities(sens, ax=axes[0], title="elasticities of the Fig. 12c bifurcation values (calibrated ship)")
     if front:
         plot_pareto([f["errors"][0] for f in front], [f["errors"][2] for f in front], ax=axes[1],
                     labels=[f"w={f['weight']:g}" for f in front], xlabel="|G¹ low − 0.03|", ylabel="|H¹ − 0.37|",

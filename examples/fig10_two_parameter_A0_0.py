@@ -9,11 +9,12 @@ of Q, whose period doubling is the symmetry-breaking pitchfork of T.
 
 The paper: period-1 and period-2 solutions coexist in (Ω, A1) ≈ (4.0–5.0, 0.05–0.4),
 bounded by G², I², H²; point 'a' of Fig. 10b, near Ω = 5, is a codimension-two point
-where saddle-node and period-doubling curves meet (see Fig. 14). With floodjax's
-PROVISIONAL coefficients (σ²α0 = 0.45 s⁻², α2 = 0, c1 = 0.7, c2 = 0.5) the curves lie
-elsewhere; the example prints the codimension-two points it finds, among them the
-generalized period doubling on I¹ near Ω ≈ 5.1 where a G² curve starts — the analogue of
-the paper's point 'a'.
+where saddle-node and period-doubling curves meet (see Fig. 14). With floodjax's default
+coefficients (calibrated to Fig. 12c, docs/calibration.md) the example finds, among its
+codimension-two points, the generalized period doubling on I¹ at Ω ≈ 5.16, A1 ≈ 0.074
+where a G² curve starts — the analogue of the paper's point 'a' — and brute-force sweeps
+find coexisting period-1 and period-2 attractors at Ω = 4.75–5.0 for A1 ≈ 0.02–0.44
+(docs/calibration.md).
 
 Run:  PYTHONPATH=. python examples/fig10_two_parameter_A0_0.py   (FLOODJAX_QUICK=1)
 Figure: $FLOODJAX_OUT (default ./out)/fig10_two_parameter_A0_0.png
@@ -63,7 +64,7 @@ def main():
     sym = [b for b in bset.branches if b.symmetric]
     if sym and not any(b.special_points for b in sym):
         print("  symmetric period-1 solutions: no symmetry-breaking pitchfork for A1 <= 0.8 at the seed lines")
-    print("codimension-two points (provisional coefficients; the paper's point 'a' lies near Omega = 5):")
+    print("codimension-two points (calibrated coefficients; the paper's point 'a' lies near Omega = 5):")
     for sp in bset.special_points:
         print("  " + sp.describe())
     gpd = [sp for sp in bset.special_points if sp.kind == BifurcationKind.GENERALIZED_PERIOD_DOUBLING and sp.located]
@@ -80,7 +81,7 @@ def main():
 
     OUT.mkdir(parents=True, exist_ok=True)
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(14, 5.5))
-    plot_bifurcation_set(bset, ax=ax1, title="Fig. 10a: A0 = 0 (provisional coefficients)")
+    plot_bifurcation_set(bset, ax=ax1, title="Fig. 10a: A0 = 0 (calibrated coefficients)")
     plot_bifurcation_set(bset, ax=ax2, title="Fig. 10b: enlarged near Ω = 5", legend=False)
     ax2.set_xlim(4.0, 6.0)
     ax2.set_ylim(0.0, 0.4)

@@ -6,11 +6,12 @@ Each A1 starts from the state the previous one ended in, so the hysteresis of th
 period-1 response shows (the two sweeps differ at small A1). The exponents are computed
 along both sweeps from the states they reached.
 
-With floodjax's provisional coefficients (σ²α0, α2, c1, c2 are not published) the
-picture is qualitatively the paper's, not at the paper's A1 values: hysteresis of the
-period-1 response for A1 ≈ 0.07–0.10 (paper: 0.03–0.14), a torus (λ1 ≈ 0) after a
-Neimark–Sacker point near A1 ≈ 0.47 (paper: 0.37) with a narrow chaotic band near
-A1 ≈ 0.50–0.52, and chaos (λ1 up to ≈ 0.2 1/s) from A1 ≈ 0.61 with periodic windows.
+With floodjax's default coefficients (σ²α0, α2, c1, c2 are not published; floodjax
+calibrates them to Fig. 12c, docs/calibration.md): hysteresis of the period-1 response for
+A1 ≈ 0.046–0.131 (paper: 0.03–0.14), a torus (λ1 ≈ 0) after the Neimark–Sacker point at
+A1 = 0.371 (paper: 0.37) up to A1 ≈ 0.56 with a periodic window near 0.46, chaos at
+A1 ≈ 0.60–0.62 (λ1 ≈ 0.12–0.18 1/s) and 0.78–0.80, periodic windows and tori between
+(the paper finds chaos over most of A1 > 0.37).
 
 Run: ``PYTHONPATH=. python examples/fig12ab_bifurcation_lyapunov.py`` (FLOODJAX_QUICK=1
 for a smoke run; figures go to $FLOODJAX_OUT, default ./out).
@@ -50,7 +51,7 @@ def main():
     plot_bifurcation_diagram(sweep, "phi", ax=a, title="Fig. 12a: stroboscopic φ(t0 + k·2π/Ω), k = 0…30")
     plot_exponents(values, lyap, parameter="A1", sweep_labels=["A1 increasing", "A1 decreasing"], ax=b,
                    title="Fig. 12b: Lyapunov exponents")
-    fig.suptitle("flooded ship, Ω = 3.5 rad/s, A0 = 1.0 s⁻² (provisional coefficients)")
+    fig.suptitle("flooded ship, Ω = 3.5 rad/s, A0 = 1.0 s⁻² (calibrated coefficients)")
     fig.tight_layout()
     path = OUT / "fig12ab_bifurcation_lyapunov.png"
     fig.savefig(path, dpi=130)

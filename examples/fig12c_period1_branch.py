@@ -3,9 +3,11 @@ solution against the wave moment A1 at Ω = 3.5 rad/s, A0 = 1.0 s⁻², stable s
 unstable dotted, with the saddle-node (G¹) and Neimark–Sacker (H¹) points marked.
 
 The paper finds G¹ at A1 = 0.03 and 0.14 (hysteresis between them) and H¹ at A1 ≈ 0.37.
-floodjax's flooded-ship model uses PROVISIONAL coefficients (σ²α0 = 0.45 s⁻², α2 = 0,
-c1 = 0.7, c2 = 0.5: the paper does not publish them), so the located values differ from
-the paper's; the structure (a fold pair, then a torus bifurcation) is the same.
+floodjax's default flooded ship has its unpublished coefficients σ²α0, α2, c1, c2
+CALIBRATED to exactly these three values (floodjax.calibration; docs/calibration.md): it
+puts them at 0.0458, 0.1311 and 0.3714 (the three cannot all be met at once by this model).
+``default_params(preset="provisional")`` gives the former hand-chosen coefficients
+(0.0699, 0.1009, 0.4448).
 
 Run:  PYTHONPATH=. python examples/fig12c_period1_branch.py   (FLOODJAX_QUICK=1: smoke run)
 Figure: $FLOODJAX_OUT (default ./out)/fig12c_period1_branch.png
@@ -39,7 +41,7 @@ def main():
     torus = branch.special(BifurcationKind.NEIMARK_SACKER)
     print(f"period-1 branch at Omega = 3.5 rad/s, A0 = 1.0: {len(branch)} points, "
           f"max residual |T(u) - u| = {branch.residuals.max():.1e}")
-    print("located bifurcations (floodjax, provisional coefficients) beside the paper's Fig. 12c:")
+    print("located bifurcations (floodjax, calibrated coefficients) beside the paper's Fig. 12c:")
     rows = [("G1 (lower)", folds[0] if folds else None), ("G1 (upper)", folds[-1] if len(folds) > 1 else None),
             ("H1", torus[0] if torus else None)]
     for name, sp in rows:
@@ -50,7 +52,7 @@ def main():
         if sp is not None:
             extra += f"  phi = {np.degrees(sp.state[0]):.2f} deg"
         print(f"  {name:11s} A1 = {val}   paper: {PAPER[name]:.2f}{extra}")
-    print("  (the values differ because sigma^2 alpha0, alpha2, c1, c2 are provisional, not the paper's)")
+    print("  (sigma^2 alpha0, alpha2, c1, c2 are calibrated to these three values; they cannot all be met exactly)")
 
     from floodjax.plotting.bifurcation import plot_branch
     from floodjax.plotting.style import use_agg_if_headless
@@ -60,7 +62,7 @@ def main():
 
     OUT.mkdir(parents=True, exist_ok=True)
     ax = plot_branch(branch, "phi")
-    ax.set_title("Fig. 12c: period-1 solution, Ω = 3.5 rad/s, A0 = 1.0 s⁻²\n(provisional coefficients)")
+    ax.set_title("Fig. 12c: period-1 solution, Ω = 3.5 rad/s, A0 = 1.0 s⁻²\n(calibrated coefficients)")
     for name, a1 in PAPER.items():
         ax.axvline(a1, color="0.75", lw=0.8, ls="--")
     ax.text(0.99, 0.02, "grey dashed: the paper's G¹, G¹, H¹", transform=ax.transAxes, ha="right", fontsize=8, color="0.4")

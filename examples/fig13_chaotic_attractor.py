@@ -1,11 +1,11 @@
 """Fig. 13 of Murashige, Yamada & Aihara (2000): a chaotic attractor of the flooded-ship
 model in delay coordinates (φ(t), φ(t + τ), φ(t + 2τ)), τ = ¼·2π/Ω, in degrees.
 
-The paper shows it at A1 = 0.6 (Ω = 3.5, A0 = 1.0). With floodjax's provisional
-coefficients the model is not chaotic at A1 = 0.6 (it has a periodic window there); it
-is chaotic from A1 ≈ 0.62 with windows, and this example uses A1 = 0.70, where
-λ1 ≈ 0.18 1/s and the Kaplan–Yorke dimension ≈ 1.6 of the stroboscopic map (2.6 of the
-flow, counting the time direction).
+The paper shows it at A1 = 0.6 (Ω = 3.5, A0 = 1.0). floodjax's default (calibrated)
+coefficients are chaotic there too: λ1 ≈ 0.12 1/s and a Kaplan–Yorke dimension ≈ 1.5 of
+the stroboscopic map (2.5 of the flow, counting the time direction); docs/calibration.md.
+(With the provisional coefficients A1 = 0.6 is a periodic window; they are chaotic at
+A1 = 0.70, λ1 ≈ 0.18 1/s.)
 
 Run: ``PYTHONPATH=. python examples/fig13_chaotic_attractor.py`` (FLOODJAX_QUICK=1 for a
 smoke run; the figure goes to $FLOODJAX_OUT, default ./out).
@@ -23,7 +23,7 @@ from floodjax.plotting.style import use_agg_if_headless
 
 QUICK = bool(os.environ.get("FLOODJAX_QUICK"))
 OUT = Path(os.environ.get("FLOODJAX_OUT", "out"))
-A1_CHAOTIC = 0.70
+A1_CHAOTIC = 0.60
 SAMPLES_PER_PERIOD = 40  # so τ = T/4 is 10 samples
 
 

@@ -9,9 +9,11 @@ switching at every period doubling, continues every G, I, H curve it meets in (�
 and lists the codimension-two points per period, with the criticality (sub/super) of each
 period doubling it crosses.
 
-With floodjax's PROVISIONAL coefficients (σ²α0 = 0.45 s⁻², α2 = 0, c1 = 0.7, c2 = 0.5)
-the curves and points lie elsewhere than in the paper, and the chain the model shows is
-its own: the example reports what it finds.
+With floodjax's default coefficients (calibrated to Fig. 12c only; docs/calibration.md)
+the cascade I¹ → I² → I⁴ → I⁸ is there (Ω ≈ 3–4.8), and G² curves start at the two
+generalized period doublings of I¹ (Ω ≈ 3.41 and 5.16), but no codimension-two points
+are found on the curves of the period-2, -4 and -8 solutions: the chain of the paper's
+Fig. 14 does not appear. The example reports what it finds.
 
 Run:  PYTHONPATH=. python examples/fig14_codim2_chain.py   (FLOODJAX_QUICK=1)
 Figure: $FLOODJAX_OUT (default ./out)/fig14_codim2_chain.png
@@ -82,7 +84,7 @@ def main():
     for c in bset.curves:
         by_period[c.solution_period].append(c)
     print(f"cascade at A0 = 0: {len(bset.curves)} curves, {len(bset.branches)} branches, "
-          f"{bset.stats['wall_time_s']:.1f} s (provisional coefficients)")
+          f"{bset.stats['wall_time_s']:.1f} s (calibrated coefficients)")
     for N in sorted(by_period):
         print(f"period {N}:")
         for c in by_period[N]:
@@ -109,7 +111,7 @@ def main():
     import matplotlib.pyplot as plt
 
     OUT.mkdir(parents=True, exist_ok=True)
-    ax = plot_bifurcation_set(bset, title="Fig. 14: curves of the period-1, 2, 4, 8 solutions, A0 = 0 (provisional)")
+    ax = plot_bifurcation_set(bset, title="Fig. 14: curves of the period-1, 2, 4, 8 solutions, A0 = 0 (calibrated)")
     path = OUT / "fig14_codim2_chain.png"
     ax.figure.tight_layout()
     ax.figure.savefig(path, dpi=120)

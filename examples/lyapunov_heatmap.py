@@ -7,7 +7,7 @@ Each point starts from the static heel, after 200 transient periods averages 500
 (rerun to resume) and sharded over all local JAX devices. The period-1 and period-2
 bifurcation curves of the continuation engine (G blue, I red, H green; period-1 solid,
 period-2 dashed) are drawn over it: chaos sets in above the H¹ and I curves, as in the
-paper's Fig. 11b (with floodjax's provisional coefficients, not at the paper's values).
+paper's Fig. 11b (with floodjax's default coefficients, calibrated to Fig. 12c).
 
 Run: ``PYTHONPATH=. python examples/lyapunov_heatmap.py`` (FLOODJAX_QUICK=1 for a
 smoke run). Set XLA_FLAGS=--xla_force_host_platform_device_count=2 to use two CPU cores
@@ -52,7 +52,7 @@ def main():
                             quantity=LargestExponent(opts), path=OUT / ("heatmap_quick" if QUICK else "heatmap_scan"),
                             overwrite=QUICK)
     curves = None if QUICK else bifurcation_curves(params)
-    ax = plot_scan_heatmap(res, curves=curves, title="A0 = 1.0: λ1 and bifurcation curves (provisional coefficients)")
+    ax = plot_scan_heatmap(res, curves=curves, title="A0 = 1.0: λ1 and bifurcation curves (calibrated coefficients)")
     path = OUT / "lyapunov_heatmap.png"
     ax.figure.tight_layout()
     ax.figure.savefig(path, dpi=130)

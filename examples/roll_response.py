@@ -43,7 +43,7 @@ def main():
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2), gridspec_kw={"width_ratios": [1.6, 1]})
     plot_time_series(steady, ("phi", "theta"), ax=a1)
     plot_phase_portrait(steady, "phi", "phi_dot", ax=a2, points=strobe)
-    fig.suptitle("steady roll response, Ω = 3.5 rad/s, A0 = 1.0, A1 = 0.3 s⁻² (provisional coefficients)")
+    fig.suptitle("steady roll response, Ω = 3.5 rad/s, A0 = 1.0, A1 = 0.3 s⁻² (calibrated coefficients)")
     fig.tight_layout()
     fig.savefig(OUT / "roll_response.png", dpi=130)
     print(f"figure: {OUT / 'roll_response.png'}")

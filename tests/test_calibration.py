@@ -325,6 +325,8 @@ def test_calibration_that_cannot_be_exact_shows_why():
     assert res.singular_values[-1] < 1e-6 * res.singular_values[0]
     (nd,) = res.null_directions
     assert not np.any(res.identified)
+    (grp,) = res.identifiability.groups  # floodjax.solvers.identifiability names the collinear pair
+    assert set(grp.members) == {"q", "b"}
     # the null direction (in column-normalised coordinates) keeps s constant
     Jw = res.jacobian / 0.01
     dirn = nd / np.linalg.norm(Jw, axis=0)
@@ -334,6 +336,11 @@ def test_calibration_that_cannot_be_exact_shows_why():
     q, b = res2.values
     assert abs((1 - b) ** 2 / q - 0.58) < 1e-6
     np.testing.assert_allclose(res2.errors, [-0.045, -0.015], atol=1e-7)
+    assert np.isnan(res2.residual_scale)  # as many targets as unknowns: no residual degrees of freedom
+    # with b fixed there are more targets than unknowns: the residual scale ‖r‖/√(n − p)
+    res3 = calibrate(HQ, p, _hq_targets(-0.1, 0.45), free[:1])
+    np.testing.assert_allclose(res3.errors, [-0.045, -0.015], atol=1e-7)
+    assert abs(res3.residual_scale - math.hypot(4.5, 1.5)) < 1e-5
 
 
 def test_calibration_stops_where_a_target_disappears():

@@ -17,7 +17,7 @@ import floodjax as fj
 from floodjax.fitting import DecayFitOptions, analyse_decay, fit_decay, synthetic_decay_record
 from floodjax.models.flooded_ship import static_equilibria
 
-TRUTH = fj.default_params(A0=0.0, A1=0.0)  # rho = 0.1, nu_phi = nu_theta = 0.05
+TRUTH = fj.default_params(preset="provisional", A0=0.0, A1=0.0)  # rho = 0.1, nu_phi = nu_theta = 0.05
 START = TRUTH.replace(nu_phi=0.06, nu_theta=0.08)
 OPTS = DecayFitOptions(bootstrap=0)
 LOLL = max(e.phi for e in static_equilibria(TRUTH) if e.stable)

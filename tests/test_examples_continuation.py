@@ -38,7 +38,7 @@ def test_fig12c_example(quick_env, capsys):
     """Fig. 12c: two folds and a Neimark–Sacker point, printed beside the paper's values."""
     branch = _run("fig12c_period1_branch.py")
     out = capsys.readouterr().out
-    assert "paper: 0.03" in out and "paper: 0.37" in out and "provisional" in out
+    assert "paper: 0.03" in out and "paper: 0.37" in out and "calibrated" in out
     assert len(branch.special_points) >= 3
     assert (quick_env / "fig12c_period1_branch.png").stat().st_size > 10_000
 
@@ -47,7 +47,7 @@ def test_fig11_example(quick_env, capsys):
     """Fig. 11 (quick: A0 = 1.0, one seed line): at least the G¹ curve, in the figure."""
     results = _run("fig11_two_parameter_A0_05_10.py")
     out = capsys.readouterr().out
-    assert "paper:" in out and "provisional" in out
+    assert "paper:" in out and "calibrated" in out
     assert any(len(c) > 5 for c in results[1.0].curves)
     assert (quick_env / "fig11_two_parameter.png").stat().st_size > 10_000
 

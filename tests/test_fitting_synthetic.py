@@ -29,7 +29,7 @@ from floodjax.flow import explicit_tableau
 from floodjax.models.roll import RollModel, default_roll_params
 
 NOISE = 0.05
-FLOODED = fj.default_params(A0=0.0, A1=0.0)  # rho = 0.1, nu_phi = nu_theta = 0.05
+FLOODED = fj.default_params(preset="provisional", A0=0.0, A1=0.0)  # rho = 0.1, nu_phi = nu_theta = 0.05
 PHI_R = 20.0  # release [deg]; the still-water heel is 15.4 deg
 
 

@@ -64,7 +64,9 @@ SHIP_DIV_OPTS = LyapunovOptions(n_transient=50, n_align=5, n_average=200, steps_
 @pytest.fixture(scope="module")
 def ship_pair():
     """A periodic (A1 = 0.3) and a chaotic (A1 = 0.7) flooded-ship point, one batch."""
-    p = fj.default_params().replace(A1=jnp.array([0.3, 0.7]), Omega=jnp.array([3.5, 3.5]))
+    # the provisional coefficients, whose chaotic point A1 = 0.7 these numbers describe (the
+    # calibrated default is quasi-periodic there: docs/calibration.md)
+    p = fj.default_params(preset="provisional").replace(A1=jnp.array([0.3, 0.7]), Omega=jnp.array([3.5, 3.5]))
     return p, lyapunov_spectrum(fj.FloodedShip(), p, options=SHIP_DIV_OPTS)
 
 

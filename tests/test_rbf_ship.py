@@ -37,7 +37,7 @@ def test_ship_record_free_run_and_spectrum_against_the_tangent_flow():
     rec = ship_roll_record(8000)
     x = rec.values
     ref = fj.lyapunov_spectrum(
-        fj.FloodedShip(), fj.default_params(Omega=3.5, A0=1.0, A1=0.7),
+        fj.FloodedShip(), fj.default_params(preset="provisional", Omega=3.5, A0=1.0, A1=0.7),
         options=LyapunovOptions(n_transient=100, n_average=600, steps_per_period=10),
     )
     lam = np.asarray(ref.exponents)  # 1/s: ≈ 0.19, −0.32, −0.51, −0.57

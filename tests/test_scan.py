@@ -123,7 +123,7 @@ def test_map_model_spectrum_grid_and_period_quantity():
     ex = res["exponents"]
     assert ex.shape == (2, 2, 2)
     np.testing.assert_allclose(ex.sum(axis=-1), np.log(np.array([0.2, 0.3]))[:, None] * np.ones((1, 2)), atol=1e-10)
-    per = parameter_scan(fj.FloodedShip(), points={"A1": [0.02]}, progress=False,
+    per = parameter_scan(fj.FloodedShip(), fj.default_params(preset="provisional"), points={"A1": [0.02]}, progress=False,
                quantity=Period(n_transient=150, n_samples=8, max_period=4, tol=1e-5, steps_per_period=12,
                                solver=diffrax.Tsit5()))
     assert int(per["period"][0]) == 1

@@ -27,7 +27,8 @@ CHEAP_UP = SweepOptions(n_transient=20, n_samples=3, steps_per_period=12, solver
 @pytest.fixture(scope="module")
 def sweep():
     """Up and down sweeps of A1 over [0, 0.16] at Ω = 3.5, A0 = 1 (the hysteresis range)."""
-    return brute_force_sweep(fj.FloodedShip(), fj.default_params(), "A1", VALUES,
+    # the provisional coefficients, whose hysteresis (0.07 < A1 < 0.10) the test describes
+    return brute_force_sweep(fj.FloodedShip(), fj.default_params(preset="provisional"), "A1", VALUES,
                              options=SweepOptions(n_transient=150, n_samples=8))
 
 

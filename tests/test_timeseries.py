@@ -250,7 +250,7 @@ def test_flooded_ship_record_against_its_tangent_flow_spectrum():
     within 0.1·λ1."""
     rec = synthetic_tank_record(n_samples=40000)
     assert rec.synthetic and "synthetic" in rec.label
-    ref = fj.lyapunov_spectrum(fj.FloodedShip(), fj.default_params(Omega=3.5, A0=1.0, A1=0.7),
+    ref = fj.lyapunov_spectrum(fj.FloodedShip(), fj.default_params(preset="provisional", Omega=3.5, A0=1.0, A1=0.7),
                                options=fj.LyapunovOptions(n_transient=100, n_average=400))
     lam1 = float(ref.exponents[0])
     sp = data_lyapunov_spectrum(rec, dim=4, lag=9, neighbours=20, evolution_step=4)

@@ -55,7 +55,7 @@ import numpy as np
 
 from ..continuation import extended as ext
 from ..status import FloodjaxError, Status
-from .targets import AbstractTarget, Context, TargetNotFound
+from .targets import AbstractTarget, Context, TargetNotFound, param_names, param_value
 
 
 # ------------------------------------------------------------------------ the unknowns
@@ -189,9 +189,12 @@ class CalibrationResult:
       tolerances, (JᵀWJ)⁺ with W = diag(w/tol)² — the pseudo-inverse over the directions
       the targets determine (singular values above 1e-3 of the largest); along
       `null_directions` the parameters are not determined at all, and `identified` is
-      False for every unknown with a component above 1e-3 along one of them.
+      False for every unknown with a component above 1e-3 along one of them;
+      `identifiability`: :func:`floodjax.solvers.identifiability` of the weighted Jacobian
+      (collinearity index, collinear groups and which unknown to drop or fix).
       `residual_scale`: s = ‖r‖/√(n − p) when there are more targets than unknowns (the
-      uncertainty from the residuals: multiply `std_errors` by s), else NaN.
+      uncertainty from the residuals, :func:`floodjax.solvers.gauss_newton_covariance`:
+      multiply `std_errors` by s), else NaN.
     - `active_bounds`: names of the free parameters that end on a bound.
     - `starts`: one :class:`StartResult` per start; `status` (SUCCESS, TARGET_LOST when
       no start found its targets or the best one ended where a target disappears,
@@ -216,6 +219,7 @@ class CalibrationResult:
     covariance: np.ndarray
     std_errors: np.ndarray
     identified: np.ndarray
+    identifiability: object
     residual_scale: float
     active_bounds: tuple
     starts: tuple
@@ -249,6 +253,9 @@ class CalibrationResult:
             "sensitivity": {"rows": [t.name for t in self.targets], "columns": [f.display for f in self.free],
                             "jacobian": self.jacobian.tolist()},
             "singular_values": self.singular_values.tolist(),
+            "collinearity_index": None if self.identifiability is None else self.identifiability.collinearity_index,
+            "collinear_groups": [] if self.identifiability is None else [
+                {"members": list(g.members), "index": g.index, "drop": g.drop} for g in self.identifiability.groups],
             "null_directions": self.null_directions.tolist(),
             "residual_scale": self.residual_scale,
             "starts": [
@@ -287,7 +294,7 @@ _PROGRAMS: dict = {}
 def _program(ctx: Context, target: AbstractTarget, names: tuple, scales: np.ndarray):
     """The compiled ``(y, base, state, at_values) -> (∂v/∂y, (v, new_state, status))`` of
     a target (shared by targets of the same signature)."""
-    key = (target.signature(), names, tuple(scales.tolist()), ctx.system.key, id(ctx.model))
+    key = (target.signature(), names, tuple(scales.tolist()), ctx.system.key)
     f = _PROGRAMS.get(key)
     if f is None:
         sc = jnp.asarray(scales)
@@ -446,15 +453,21 @@ def _levenberg_marquardt(ev: _Evaluator, y0, states, free, constraints, options,
 
 # -------------------------------------------------------------------------- analysis
 def analyse(J, targets, y, free):
-    """Singular values, null directions, covariance, standard errors and which unknowns
-    the targets determine, from the sensitivity matrix J = ∂v/∂y (see
-    :class:`CalibrationResult`)."""
+    """Singular values, null directions, covariance, standard errors, which unknowns the
+    targets determine and the collinearity analysis, from the sensitivity matrix
+    J = ∂v/∂y (see :class:`CalibrationResult`). The singular values and collinear groups
+    are :func:`floodjax.solvers.identifiability` of the weighted J; the null directions
+    (with those of the missing rank when there are fewer targets than unknowns) and the
+    pseudo-inverse covariance come from the full SVD of the same column-normalised J."""
+    from ..solvers import identifiability
+
     w = _weights(targets)
     Jw = w[:, None] * np.asarray(J, float)
     n, p = Jw.shape
+    ident = identifiability(Jw, [f.display for f in free])
     norms = np.linalg.norm(Jw, axis=0)
     safe = np.where(norms > 0, norms, 1.0)
-    U, S, Vt = np.linalg.svd(Jw / safe, full_matrices=True)
+    _U, S, Vt = np.linalg.svd(Jw / safe, full_matrices=True)
     Sfull = np.zeros(p)
     Sfull[: len(S)] = S
     smax = Sfull[0] if p else 0.0
@@ -465,7 +478,7 @@ def analyse(J, targets, y, free):
     se = np.sqrt(np.abs(np.diag(cov)))
     se = np.where(norms > 0, se, np.inf)
     identified = ~np.any(np.abs(Vt[null]) > 1e-3, axis=0) & (norms > 0)
-    return S, Vt[null], cov, se, identified
+    return ident, Vt[null], cov, se, identified
 
 
 def _design(free, k, seed):
@@ -549,14 +562,7 @@ def calibrate(
     for c in constraints:
         if not isinstance(c, Constraint):
             raise TypeError(f"constraints must hold Constraint objects, got {type(c).__name__}")
-    from ..models.base import AbstractParams
-
-    if isinstance(params, AbstractParams):
-        names = tuple(type(params).names())
-    elif isinstance(params, dict):
-        names = tuple(params)
-    else:
-        raise TypeError(f"params must be an AbstractParams pytree or a dict, got {type(params).__name__}")
+    names = param_names(params)
     fnames = [f.name for f in free]
     if len(set(fnames)) != len(fnames):
         raise ValueError(f"free parameters must be distinct, got {fnames}")
@@ -570,7 +576,7 @@ def calibrate(
             raise ValueError(f"target {t.name!r} fixes the free parameter(s) {clash} in at")
     if model is not None:
         model.validate(params)
-    y_given = np.asarray([float(np.asarray(_get(params, f.name))) * f.scale for f in free])
+    y_given = np.asarray([param_value(params, f.name) * f.scale for f in free])
     if isinstance(starts, (int, np.integer)) and not isinstance(starts, bool):
         if starts < 1:
             raise ValueError(f"starts must be >= 1, got {starts}")
@@ -642,23 +648,27 @@ def calibrate(
             params=params, free=free, values=y_given, targets=targets, computed=nan, errors=nan, residuals=nan,
             cost=math.inf, jacobian=np.full((len(targets), p), np.nan), singular_values=np.full(min(len(targets), p), np.nan),
             null_directions=np.zeros((0, p)), covariance=np.full((p, p), np.nan), std_errors=np.full(p, np.nan),
-            identified=np.zeros(p, bool),
+            identified=np.zeros(p, bool), identifiability=None,
             residual_scale=math.nan, active_bounds=(), starts=tuple(results), status=Status.TARGET_LOST, message=msg,
             stats=stats,
         )
     cost, y, v, J, states, st, msg = best
     err = v - np.asarray([t.value for t in targets])
-    S, null, cov, se, ident = analyse(J, targets, y, free)
+    ident, null, cov, se, idf = analyse(J, targets, y, free)
     n, p = len(targets), len(free)
     r = _weights(targets) * err
-    rs = math.sqrt(float(r @ r) / (n - p)) if n > p else math.nan
+    rs = math.nan
+    if n > p:
+        from ..solvers import gauss_newton_covariance
+
+        rs = gauss_newton_covariance(_weights(targets)[:, None] * J, r)[2]
     active = tuple(f.name for f, yi in zip(free, y) if yi <= f.low or yi >= f.high)
     if throw and st not in (Status.SUCCESS,):
         raise FloodjaxError(st, f"calibrate: {msg}")
     return CalibrationResult(
         params=ev.params_at(y), free=free, values=y, targets=targets, computed=v, errors=err, residuals=r, cost=cost,
-        jacobian=J, singular_values=S, null_directions=null, covariance=cov, std_errors=se, identified=ident,
-        residual_scale=rs,
+        jacobian=J, singular_values=ident.singular_values, null_directions=null, covariance=cov, std_errors=se,
+        identified=idf, identifiability=ident, residual_scale=rs,
         active_bounds=active, starts=tuple(results), status=st, message=msg, stats=stats, target_states=tuple(states),
     )
 
@@ -667,12 +677,6 @@ def _params_dict(params) -> dict:
     if isinstance(params, dict):
         return {k: float(v) for k, v in params.items()}
     return params.to_dict()
-
-
-def _get(params, name):
-    if isinstance(params, dict):
-        return params[name]
-    return params.get(name)
 
 
 __all__ = [

@@ -49,31 +49,29 @@ def fig12c_targets(*, tolerance: float = FIG12_TOLERANCE, weights=(1.0, 1.0, 1.0
     )
 
 
-def free_parameters(sigma: float) -> tuple:
-    """σ²α0 ∈ [0.01, 6] s⁻², σ²α2 ∈ [−20, 20] s⁻², c1 ∈ [0, 10] rad⁻², c2 ∈ [0.01, 5] for a
-    model with the given σ [s⁻¹] (the bounds of the multi-start design; the constraint
-    :func:`positive_water_stiffness` narrows σ²α2)."""
+def _free(sigma, a0, a2, c1, c2) -> tuple:
     s2 = float(sigma) ** 2
     return (
-        FreeParameter("alpha0", bounds=(0.01, 6.0), scale=s2, label="sigma2_alpha0"),
-        FreeParameter("alpha2", bounds=(-20.0, 20.0), scale=s2, label="sigma2_alpha2"),
-        FreeParameter("c1", bounds=(0.0, 10.0), label="c1"),
-        FreeParameter("c2", bounds=(0.01, 5.0), label="c2"),
+        FreeParameter("alpha0", bounds=a0, scale=s2, label="sigma2_alpha0"),
+        FreeParameter("alpha2", bounds=a2, scale=s2, label="sigma2_alpha2"),
+        FreeParameter("c1", bounds=c1, label="c1"),
+        FreeParameter("c2", bounds=c2, label="c2"),
     )
+
+
+def free_parameters(sigma: float) -> tuple:
+    """σ²α0 ∈ [0.01, 6] s⁻², σ²α2 ∈ [−20, 20] s⁻², c1 ∈ [0, 10] rad⁻², c2 ∈ [0.01, 5] for a
+    model with the given σ [s⁻¹] (a wide box; the constraint
+    :func:`positive_water_stiffness` narrows σ²α2)."""
+    return _free(sigma, (0.01, 6.0), (-20.0, 20.0), (0.0, 10.0), (0.01, 5.0))
 
 
 def design_box(sigma: float) -> tuple:
     """The free parameters with the bounds of the multi-start design used in
     docs/calibration.md: σ²α0 ∈ [0.3, 4], σ²α2 ∈ [−4, 1], c1 ∈ [0, 5], c2 ∈ [0.1, 1.5]
-    (the region where the period-1 branch at Ω = 3.5, A0 = 1 has two folds and an H point
-    below A1 = 0.8 often enough for a design to be useful)."""
-    s2 = float(sigma) ** 2
-    return (
-        FreeParameter("alpha0", bounds=(0.3, 4.0), scale=s2, label="sigma2_alpha0"),
-        FreeParameter("alpha2", bounds=(-4.0, 1.0), scale=s2, label="sigma2_alpha2"),
-        FreeParameter("c1", bounds=(0.0, 5.0), label="c1"),
-        FreeParameter("c2", bounds=(0.1, 1.5), label="c2"),
-    )
+    (where the period-1 branch at Ω = 3.5, A0 = 1 has two folds and an H point below
+    A1 = 0.8 often enough for a design to be useful)."""
+    return _free(sigma, (0.3, 4.0), (-4.0, 1.0), (0.0, 5.0), (0.1, 1.5))
 
 
 def positive_water_stiffness(model, params, *, margin: float = 1e-3) -> Constraint:

@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..status import Status
-from .targets import AbstractTarget, Context, with_at
+from .targets import AbstractTarget, Context, param_names, param_value, with_at
 
 _PROGRAMS: dict = {}
 
@@ -35,7 +35,7 @@ _PROGRAMS: dict = {}
 def _program(ctx: Context, target: AbstractTarget):
     """``params, state -> (∂v/∂params, (v, status))``; the experiment's parameters `at` are
     read from `params` (set there beforehand), so their columns are derivatives too."""
-    key = (target.signature(), ctx.system.key, id(ctx.model))
+    key = (target.signature(), ctx.system.key)
     f = _PROGRAMS.get(key)
     if f is None:
         names = tuple(target.at)
@@ -120,16 +120,10 @@ def sensitivities(
     """
     from ..continuation import map_system
     from ..continuation.system import MapSystem
-    from ..models.base import AbstractParams
 
     if isinstance(model, MapSystem):
         system, model = model, model.model
-    if isinstance(params, AbstractParams):
-        names = tuple(type(params).names())
-    elif isinstance(params, dict):
-        names = tuple(params)
-    else:
-        raise TypeError(f"params must be an AbstractParams pytree or a dict, got {type(params).__name__}")
+    names = param_names(params)
     cols = names if parameters is None else tuple(parameters)
     unknown = [c for c in cols if c not in names]
     if unknown:
@@ -154,8 +148,8 @@ def sensitivities(
             rows.append([float(d.get(c)) for c in cols])
     J = np.asarray(rows, float)
     v = np.asarray(vals, float)
-    th = np.asarray([[float(with_at(params, dict(t.at))[c]) if isinstance(params, dict)
-                      else float(with_at(params, dict(t.at)).get(c)) for c in cols] for t in targets]).reshape(len(targets), len(cols))
+    th = np.asarray([[param_value(with_at(params, dict(t.at)), c) for c in cols] for t in targets]).reshape(
+        len(targets), len(cols))
     with np.errstate(divide="ignore", invalid="ignore"):
         E = J * th / v[:, None]
     return Sensitivity(

@@ -108,6 +108,23 @@ def _bounds_pair(b, what):
     return (lo, hi)
 
 
+def param_names(params) -> tuple:
+    """The parameter names of a pytree (an ``AbstractParams`` or a dict); ``TypeError``
+    otherwise."""
+    from ..models.base import AbstractParams
+
+    if isinstance(params, AbstractParams):
+        return tuple(type(params).names())
+    if isinstance(params, dict):
+        return tuple(params)
+    raise TypeError(f"params must be an AbstractParams pytree or a dict, got {type(params).__name__}")
+
+
+def param_value(params, name: str) -> float:
+    """One parameter's value as a float (pytree or dict)."""
+    return float(params[name]) if isinstance(params, dict) else float(params.get(name))
+
+
 def with_at(params, at: dict, values=None):
     """`params` with the experiment's parameters `at` set (to `values`, an array in the
     order of `at`, when given: traced values do not recompile)."""

@@ -17,6 +17,7 @@ from .flooded_ship import (
     FloodedShipParams,
     Equilibrium,
     default_params,
+    provisional_params,
     static_equilibria,
 )
 from .box_ship import BoxShip, BoxShipParams, default_box_params

@@ -63,7 +63,9 @@ class ParamInfo(NamedTuple):
     """Documentation of one parameter: units, meaning and where its default comes from.
 
     ``source`` is one of ``"paper"`` (published in Murashige, Yamada & Aihara 2000),
-    ``"derived"`` (computed from published values), ``"provisional"`` (not published;
+    ``"derived"`` (computed from published values), ``"calibrated"`` (not published;
+    fitted by :mod:`floodjax.calibration` to values the paper reports, e.g. its bifurcation
+    values; `note` says to which and with what residuals), ``"provisional"`` (not published;
     chosen so the model behaves qualitatively like the paper, to be calibrated),
     ``"chosen"`` (a modelling choice of floodjax, e.g. a geometry the paper does not give),
     ``"fitted"`` (identified from data) or ``"user"``.

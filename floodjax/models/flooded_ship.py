@@ -29,10 +29,14 @@ derives the same equations from that kinetic energy by autodiff.
   the heel angles 18.5° (A0 = 0.5) and 20.6° (A0 = 1.0);
 - derived: the bistable restoring term needs ∂P1/∂φ ∝ φ(φ² − φe²) at θ = 0, i.e.
   σ²γ2 = −2 σ²γ4 φe², and σ²γ4 = 12.14 s⁻² reproduces the three heel angles to ±0.1°;
-- provisional (the paper does not publish them): σ²α0 = 0.45 s⁻², α2 = 0, c1 = 0.7,
-  c2 = 0.5. With these the model shows, at Ω = 3.5 rad/s and A0 = 1.0, a fold pair
-  (hysteresis), a Neimark–Sacker point and chaos qualitatively like the paper's Fig. 12,
-  but not at the paper's parameter values. A later calibration replaces them;
+- calibrated (the paper does not publish them): σ²α0 = 1.658 s⁻², σ²α2 = −2.655 s⁻²,
+  c1 = 0, c2 = 0.4675, fitted by :func:`floodjax.calibration.calibrate` to the paper's
+  Fig. 12c (G¹ at A1 = 0.03 and 0.14, H¹ at 0.37, Ω = 3.5 rad/s, A0 = 1.0): the model puts
+  them at 0.0458, 0.1311 and 0.3714 (the three cannot all be met exactly; see
+  docs/calibration.md, which also checks the result against the paper's other figures);
+- provisional (``default_params(preset="provisional")``, floodjax's defaults before the
+  calibration): σ²α0 = 0.45 s⁻², α2 = 0, c1 = 0.7, c2 = 0.5, chosen by hand so the model
+  behaves qualitatively like the paper's Fig. 12 (folds at 0.0699, 0.1009, H¹ at 0.4448);
 - chosen: σ = sqrt(g/κ) with κ = 0.20 m, the radius of gyration of floodjax's default box
   model (the paper does not give κ). Only the products σ²α0, σ²α2, σ²γ2, σ²γ4 enter the
   equations, so σ only fixes how the published products split into σ² and α, γ.
@@ -86,16 +90,24 @@ VALIDITY_REASON = (
     "that roll angle it represents no ship"
 )
 
-#: where each default value comes from
+#: how the calibrated coefficients were obtained (the source note of PARAMETER_SOURCES and
+#: FloodedShipParams.info)
+CALIBRATION_NOTE = (
+    "calibrated to Fig. 12c (targets G1 at A1 = 0.03 and 0.14, H1 at 0.37 at Omega = 3.5, A0 = 1.0, "
+    "tolerance 0.005 each; computed 0.0458, 0.1311, 0.3714: residuals +0.0158, -0.0089, +0.0014) by "
+    "floodjax.calibration.calibrate (examples/calibration_paper.py, docs/calibration.md)"
+)
+
+#: where each default value comes from (the default preset, "calibrated")
 PARAMETER_SOURCES = {
     "rho": "paper",
     "sigma": "chosen",
-    "alpha0": "provisional",
-    "alpha2": "provisional",
+    "alpha0": "calibrated",
+    "alpha2": "calibrated",
     "gamma2": "derived",
     "gamma4": "derived",
-    "c1": "provisional",
-    "c2": "provisional",
+    "c1": "calibrated",
+    "c2": "calibrated",
     "nu_phi": "paper",
     "nu_theta": "paper",
     "A0": "paper",
@@ -143,12 +155,16 @@ class FloodedShipParams(AbstractParams):
     info: ClassVar[dict[str, ParamInfo]] = {
         "rho": ParamInfo("-", "mass ratio m/M of flooded water to ship", "paper"),
         "sigma": ParamInfo("1/s", "sqrt(g/κ)", "chosen", "κ = 0.20 m of the default box"),
-        "alpha0": ParamInfo("-", "water restoring coefficient (σ²α0 = 0.45 s⁻²)", "provisional"),
-        "alpha2": ParamInfo("-", "roll-water restoring coupling", "provisional"),
+        "alpha0": ParamInfo("-", "water restoring coefficient (σ²α0 = 1.658 s⁻²; provisional preset 0.45)",
+                            "calibrated", CALIBRATION_NOTE),
+        "alpha2": ParamInfo("-", "roll-water restoring coupling (σ²α2 = −2.655 s⁻²; provisional preset 0)",
+                            "calibrated", CALIBRATION_NOTE),
         "gamma2": ParamInfo("-", "quadratic restoring coefficient, σ²γ2 = −2σ²γ4 φe²", "derived"),
         "gamma4": ParamInfo("-", "quartic restoring coefficient, σ²γ4 = 12.14 s⁻²", "derived"),
-        "c1": ParamInfo("1/rad²", "inertia coefficient in q0 = c2/(1 + c1(φ+θ)²)", "provisional"),
-        "c2": ParamInfo("-", "inertia coefficient in q0 = c2/(1 + c1(φ+θ)²)", "provisional"),
+        "c1": ParamInfo("1/rad²", "inertia coefficient in q0 = c2/(1 + c1(φ+θ)²) (0, on its bound; provisional 0.7)",
+                        "calibrated", CALIBRATION_NOTE),
+        "c2": ParamInfo("-", "inertia coefficient in q0 = c2/(1 + c1(φ+θ)²) (0.4675; provisional 0.5)",
+                        "calibrated", CALIBRATION_NOTE),
         "nu_phi": ParamInfo("1/s", "roll damping coefficient", "paper"),
         "nu_theta": ParamInfo("1/s", "water damping coefficient", "paper"),
         "A0": ParamInfo("1/s²", "constant heel moment", "paper"),
@@ -172,14 +188,19 @@ class FloodedShipParams(AbstractParams):
         cls,
         *,
         sigma: float = DEFAULT_SIGMA,
-        sigma2_alpha0: float = SIGMA2_ALPHA0,
-        sigma2_alpha2: float = 0.0,
+        sigma2_alpha0: float | None = None,
+        sigma2_alpha2: float | None = None,
         sigma2_gamma4: float = SIGMA2_GAMMA4,
         phi_e_deg: float = PHI_E_DEG,
         **others,
     ) -> "FloodedShipParams":
         """Build parameters from the products σ²α0, σ²α2, σ²γ4 [s⁻²] and the still-water
-        heel φe [deg]; γ2 follows from σ²γ2 = −2σ²γ4 φe². Other parameters by name."""
+        heel φe [deg]; γ2 follows from σ²γ2 = −2σ²γ4 φe². σ²α0, σ²α2 default to the
+        default preset's (calibrated) values. Other parameters by name (defaults: the
+        default preset)."""
+        coef = _PRESET_COEFFICIENTS[DEFAULT_PRESET]
+        sigma2_alpha0 = coef["sigma2_alpha0"] if sigma2_alpha0 is None else sigma2_alpha0
+        sigma2_alpha2 = coef["sigma2_alpha2"] if sigma2_alpha2 is None else sigma2_alpha2
         phi_e = math.radians(phi_e_deg)
         s2 = sigma**2
         base = dict(default_params().to_dict())
@@ -201,12 +222,14 @@ class FloodedShipParams(AbstractParams):
 #: value comes from)
 PRESETS = ("calibrated", "provisional")
 #: the preset :func:`default_params` returns without `preset`
-DEFAULT_PRESET = "provisional"
+DEFAULT_PRESET = "calibrated"
+_PRESET_COEFFICIENTS = {"calibrated": CALIBRATED, "provisional": PROVISIONAL}
 
 
 def default_params(preset: str | None = None, **overrides) -> FloodedShipParams:
     """The default parameters (ρ = 0.1, ν = 0.05, Ω = 3.5, A0 = 1.0, A1 = 0.3, ψ = 0) of
-    the named `preset` (default :data:`DEFAULT_PRESET`; see :data:`PRESETS`).
+    the named `preset` (default :data:`DEFAULT_PRESET`, ``"calibrated"``; see
+    :data:`PRESETS`).
 
     - ``"calibrated"``: σ²α0 = 1.658 s⁻², σ²α2 = −2.655 s⁻², c1 = 0, c2 = 0.4675, calibrated
       to the paper's Fig. 12c by :func:`floodjax.calibration.calibrate` (:data:`CALIBRATED`,
@@ -222,7 +245,7 @@ def default_params(preset: str | None = None, **overrides) -> FloodedShipParams:
         raise ValueError(f"unknown preset {preset!r} for the flooded ship; known presets: {', '.join(PRESETS)}")
     phi_e = math.radians(PHI_E_DEG)
     s2 = DEFAULT_SIGMA**2
-    coef = CALIBRATED if preset == "calibrated" else PROVISIONAL
+    coef = _PRESET_COEFFICIENTS[preset]
     p = FloodedShipParams(
         rho=0.1,
         sigma=DEFAULT_SIGMA,

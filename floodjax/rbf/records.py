@@ -141,7 +141,7 @@ def _simulate_roll(n_samples: int, dt: float, A1: float, transient_periods: int)
     import floodjax as fj
 
     model = fj.FloodedShip()
-    params = fj.default_params(Omega=3.5, A0=1.0, A1=A1)
+    params = fj.default_params(preset="provisional", Omega=3.5, A0=1.0, A1=A1)
     T = 2.0 * np.pi / 3.5
     t_start = transient_periods * T
     u0 = np.asarray(model.rest_state(params)) + np.array([0.05, 0.0, 0.0, 0.0])
@@ -164,7 +164,9 @@ def ship_roll_record(
 ) -> Series:
     """A **synthetic** roll record standing in for the paper's tank record (§2, Fig. 1).
 
-    Roll of floodjax's :class:`~floodjax.FloodedShip` (provisional coefficients) at
+    Roll of floodjax's :class:`~floodjax.FloodedShip` with its provisional coefficients
+    (``default_params(preset="provisional")``; the default, calibrated ship is
+    quasi-periodic at A1 = 0.7) at
     Ω = 3.5 rad/s, A0 = 1.0, A1 = 0.7 s⁻² (chaotic: λ1 ≈ 0.19 1/s from the tangent flow),
     started at the static heel plus 0.05 rad, after `transient_periods` forcing periods,
     in degrees sampled every `sampling_interval` seconds, plus optional Gaussian

@@ -7,11 +7,12 @@ Aihara (2000) is not published. :func:`synthetic_tank_record` simulates one inst
   the original box-ship model: floodjax's box-ship model is currently far slower to
   integrate (issue 15) and no chaotic regime of it has been located yet; any floodjax flow
   model with a roll angle ``phi`` can be passed;
-- **parameters** (default): the current default FloodedShip coefficients with Ω = 3.5 rad/s,
-  A0 = 1.0 s⁻², A1 = 0.7 s⁻², a chaotic point (tangent-flow spectrum ≈ {0.188, −0.328,
-  −0.516, −0.555} s⁻¹ with the provisional coefficients, λ1 ≈ 0.18 s⁻¹, see
-  ``examples/fig13_chaotic_attractor.py``). The coefficients σ²α0, α2, c1, c2 are
-  provisional (issue 11 will recalibrate them): pass `params` to follow a recalibration;
+- **parameters** (default): the FloodedShip's *provisional* coefficients
+  (``default_params(preset="provisional")``) with Ω = 3.5 rad/s, A0 = 1.0 s⁻², A1 = 0.7 s⁻²,
+  a chaotic point of that ship (tangent-flow spectrum ≈ {0.188, −0.328, −0.516, −0.555}
+  s⁻¹, λ1 ≈ 0.18 s⁻¹). floodjax's default (calibrated) ship is quasi-periodic at A1 = 0.7
+  and chaotic at the paper's Fig. 13 point A1 = 0.6 (docs/calibration.md): pass `params`
+  for it;
 - **transient**: 300 s (≈ 167 forcing periods) from the static heel, discarded;
 - **length**: 4000 samples (200 s) by default, sampled every 0.05 s as the paper's record;
 - **output**: roll angle φ in degrees, with optional Gaussian measurement noise
@@ -34,7 +35,7 @@ import numpy as np
 
 from .records import Series
 
-#: the documented chaotic point of the default FloodedShip (provisional coefficients)
+#: the documented chaotic point of the FloodedShip with its provisional coefficients
 TANK_PARAMETERS = {"Omega": 3.5, "A0": 1.0, "A1": 0.7}
 TANK_DT = 0.05
 TANK_TRANSIENT = 300.0
@@ -74,9 +75,12 @@ def synthetic_tank_record(model=None, params=None, *, n_samples: int = 4000, dt:
     if "phi" not in model.state_names:
         raise ValueError(f"model {type(model).__name__} has no roll angle state 'phi' (states: {model.state_names})")
     if params is None:
-        params = model.default_params()
         if isinstance(model, FloodedShip):
-            params = params.replace(**TANK_PARAMETERS)
+            from ..models.flooded_ship import provisional_params
+
+            params = provisional_params(**TANK_PARAMETERS)
+        else:
+            params = model.default_params()
     if u0 is None:
         u0 = model.rest_state(params)
     ts = transient + dt * np.arange(int(n_samples))
@@ -96,7 +100,7 @@ def synthetic_tank_record(model=None, params=None, *, n_samples: int = 4000, dt:
         "integrator": f"adaptive Dopri8, rtol={rtol:g}, atol={atol:g}",
         "noise_deg": float(noise_deg), "quantum_deg": float(quantum_deg), "seed": int(seed),
         "note": "stand-in for the unpublished tank record of Murashige, Yamada & Aihara (2000), section 2; "
-                "FloodedShip coefficients are provisional",
+                "FloodedShip coefficients: the provisional preset unless params were given",
     }
     return Series(values=phi, dt=float(dt), t0=float(ts[0]), units="deg", name=name, synthetic=True, provenance=prov)
 

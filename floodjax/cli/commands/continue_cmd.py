@@ -1,7 +1,7 @@
 """``floodjax continue``: a one-parameter branch of period-N solutions with its G, I, H
 points (and branch points), saved to .npz and drawn.
 
-Example (Fig. 12c of the paper, provisional coefficients)::
+Example (Fig. 12c of the paper)::
 
     floodjax continue --param A1 --range 0,0.8 --set Omega=3.5 --set A0=1.0 --plot fig12c.png
 

@@ -1,7 +1,7 @@
 """``floodjax curves``: two-parameter bifurcation sets (G, I, H curves and their
 codimension-two points) in a parameter plane, e.g. the paper's (Ω, A1) diagrams.
 
-Example (Fig. 11b, provisional coefficients)::
+Example (Fig. 11b)::
 
     floodjax curves --x Omega --x-range 2,5 --y A1 --y-range 0,0.8 --seed 3.0 --seed 3.5 \\
         --set A0=1.0 --plot fig11b.png
