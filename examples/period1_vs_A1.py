@@ -39,9 +39,11 @@ def main():
     n = 17 if QUICK else 81
     grid = np.linspace(0.0, 0.8, n)
     sweeps = {}
+    # up from the attractor at A1 = 0; down from where the up sweep ended (at A1 = 0.8 the
+    # calibrated ship's attractor has left the model's range of validity, while the
+    # unstable period-1 point Newton follows there still exists)
+    guess = fj.find_periodic_orbit(model, p.replace(A1=float(grid[0])), n_warmup=200).state
     for direction, values in (("up", grid), ("down", grid[::-1])):
-        a_start = float(values[0])
-        guess = fj.find_periodic_orbit(model, p.replace(A1=a_start), n_warmup=200).state
         rows = []
         for a1 in values:
             u, mu, st = solve(float(a1), guess)

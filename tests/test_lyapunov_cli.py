@@ -21,9 +21,10 @@ def test_cli_lyapunov_json_henon(capsys):
 
 def test_cli_lyapunov_flooded_ship_text_and_plot(capsys, tmp_path):
     """The default model at one point: exponents, the sum against the mean divergence
-    (agreeing to 1e-5 relative at 20 steps per period) and a convergence figure."""
+    (agreeing to 1e-5 relative at 40 steps per period: the calibrated ship at A1 = 0.3
+    needs them, 20 steps give 4e-5) and a convergence figure."""
     png = tmp_path / "conv.png"
-    code = main(["lyapunov", "--set", "A1=0.3", "--transient", "30", "--average", "40", "--steps-per-period", "20",
+    code = main(["lyapunov", "--set", "A1=0.3", "--transient", "30", "--average", "40", "--steps-per-period", "40",
                  "--solver", "tsit5", "--plot", str(png), "--json"])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
