@@ -57,9 +57,10 @@ def test_sweep_matches_sequential_simulation(sweep):
     effect that the stable period-1 orbits damp)."""
     m = fj.FloodedShip()
     opts = fj.IntegratorOptions(steps_per_period=30)
-    u = np.array([fj.static_equilibria(fj.default_params())[-1].phi, 0.0, 0.0, 0.0])
+    p = fj.default_params(preset="provisional")  # the sweep's ship
+    u = np.array([fj.static_equilibria(p)[-1].phi, 0.0, 0.0, 0.0])
     for j, a1 in enumerate(VALUES[:3]):
-        ts, us, st = fj.stroboscopic_samples(m, fj.default_params(A1=float(a1)), u, n_transient=150, n_samples=9,
+        ts, us, st = fj.stroboscopic_samples(m, p.replace(A1=float(a1)), u, n_transient=150, n_samples=9,
                                              options=opts)
         np.testing.assert_allclose(np.asarray(sweep.samples[0, j]), np.asarray(us[:8]), atol=1e-8)
         u = np.asarray(us[8])
