@@ -63,7 +63,7 @@ from floodjax.rbf import (  # noqa: E402
     free_run,
     model_spectrum,
     rrmse_curve,
-    ship_roll_record,
+    ship_record,
     solve_weights,
 )
 from floodjax.rbf.fit import _prepare  # noqa: E402
@@ -98,8 +98,8 @@ def main():
     print(f"device: {jax.devices()[0].device_kind} ({jax.devices()[0].platform}), {os.cpu_count()} CPU cores "
           f"visible, load average {load:.1f}; OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}; "
           f"float64; repeats {R} (best and range reported)")
-    rec = ship_roll_record(12000)
-    x, dt = rec.values, rec.sampling_interval
+    rec = ship_record(12000)
+    x, dt = rec.values, rec.dt
     opts = FitOptions(n_centres=M, n_train=N_TRAIN, smoothing=LAM, stride=STRIDE, horizon=H, refine=None)
     # held-out delay vectors: 2000 rows after everything the fit sees
     fit0 = fit_rbf(x, DIM, LAG, options=opts, sampling_interval=dt)

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from floodjax.rbf import FitOptions, RefineOptions, fit_rbf, free_run, paper, ship_roll_record
+from floodjax.rbf import FitOptions, RefineOptions, fit_rbf, free_run, paper, ship_record
 from floodjax.plotting.rbf import plot_free_run
 from floodjax.plotting.style import use_agg_if_headless
 
@@ -29,14 +29,16 @@ OUT = Path(os.environ.get("FLOODJAX_OUT", "out"))
 
 def record():
     """The roll record (degrees, Δt = 0.05 s): the synthetic tank record."""
-    return ship_roll_record(5000 if QUICK else 12000)
+    return ship_record(5000 if QUICK else 12000)
 
 
 def fit_paper_network(rec):
-    opts = FitOptions(n_centres=paper.N_CENTRES, n_train=paper.N_TRAIN, smoothing=paper.SMOOTHING, stride=3,
+    """The paper's sizes (200 bases, 1000 training vectors); λ and B on floodjax's grid by
+    validation, the optax refinement, and the network chosen by its free run among the
+    near-best by validation (docs/rbf.md, "Robustness of the free run")."""
+    opts = FitOptions(n_centres=paper.N_CENTRES, n_train=paper.N_TRAIN, stride=3,
                       refine=RefineOptions(max_steps=60 if QUICK else 300))
-    return fit_rbf(rec.values, paper.DIM, paper.LAG, options=opts, sampling_interval=rec.sampling_interval,
-                   units=rec.units)
+    return fit_rbf(rec, paper.DIM, paper.LAG, options=opts)
 
 
 def main():
@@ -56,24 +58,26 @@ def main():
 
     D = np.asarray(delay_embed(train, 3, paper.LAG))
     ax1.plot(D[:, 0], D[:, 1], D[:, 2], lw=0.3, color="0.3")
-    ax1.set_title(f"Fig. 2: reconstructed attractor (n = {paper.DIM}, τ = {paper.LAG})\n{rec.name}", fontsize=9)
+    ax1.set_title(f"Fig. 2: reconstructed attractor (n = {paper.DIM}, τ = {paper.LAG})\n{rec.label}", fontsize=9)
     for a in (ax1,):
         a.set_xlabel("X(t) [deg]")
         a.set_ylabel("X(t+τ) [deg]")
         a.set_zlabel("X(t+2τ) [deg]")
     plot_free_run(run, ax=ax2, title=f"Fig. 5: free run of the RBF network, {paper.FREE_RUN} iterations\n"
-                  f"{paper.N_CENTRES} bases, {paper.N_TRAIN} training data, λ = {paper.SMOOTHING}")
+                  f"{paper.N_CENTRES} bases, {paper.N_TRAIN} training data, λ = {fit.used.smoothing:g}")
     path = OUT / "fig05_rbf_free_run.png"
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     cf, rf = fit.closed_form, fit.refined
-    print(f"Fig. 5 written to {path}  ({rec.description})")
+    print(f"Fig. 5 written to {path}  ({rec.describe()})")
     print(f"  settings (paper = floodjax): n = {paper.DIM}, τ = {paper.LAG}, {paper.N_CENTRES} bases, {paper.N_TRAIN} "
-          f"training data, λ = {paper.SMOOTHING}, {paper.FREE_RUN} free-run iterations")
+          f"training data, {paper.FREE_RUN} free-run iterations; λ: paper {paper.SMOOTHING}, floodjax "
+          f"{fit.used.smoothing:g} (grid by validation and free run)")
     print(f"  closed form: one-step RRMSE validation {cf.validation_rrmse:.3g}, B = {cf.width:.3g} (standardised), "
           f"{cf.network.width_in_units:.3g} 1/deg²")
     print(f"  refined:     one-step RRMSE validation {rf.validation_rrmse:.3g} ({fit.refine_steps} Adam steps); "
-          f"used: {fit.used.stage.value}")
+          f"used: {fit.used.stage.value}"
+          + ("" if fit.selection is None else f" (free-run attractor mismatch {fit.selection.chosen_mismatch:.3g})"))
     s = run.summary()
     print(f"  free run {s['status']}: range {s['min']:.1f} … {s['max']:.1f} deg (record {rec.values.min():.1f} … "
           f"{rec.values.max():.1f} deg), std {s['std']:.2f} deg (record {rec.values.std():.2f})")

@@ -16,7 +16,7 @@ run; the figure goes to $FLOODJAX_OUT, default ./out).
 import os
 from pathlib import Path
 
-from floodjax.rbf import FitOptions, LocalLinearPredictor, RefineOptions, fit_rbf, paper, rrmse_curve, ship_roll_record
+from floodjax.rbf import FitOptions, LocalLinearPredictor, RefineOptions, fit_rbf, paper, rrmse_curve, ship_record
 from floodjax.plotting.rbf import plot_rrmse
 from floodjax.plotting.style import use_agg_if_headless
 
@@ -27,31 +27,31 @@ LEVEL = 0.5
 
 def record():
     """The roll record (degrees, Δt = 0.05 s): the synthetic tank record."""
-    return ship_roll_record(5000 if QUICK else 12000)
+    return ship_record(5000 if QUICK else 12000)
 
 
 def main():
     OUT.mkdir(parents=True, exist_ok=True)
     rec = record()
     x = rec.values
-    opts = FitOptions(n_centres=paper.N_CENTRES, n_train=paper.N_TRAIN, smoothing=paper.SMOOTHING, stride=3,
+    opts = FitOptions(n_centres=paper.N_CENTRES, n_train=paper.N_TRAIN, stride=3,
                       refine=RefineOptions(max_steps=60 if QUICK else 300))
-    fit = fit_rbf(x, paper.DIM, paper.LAG, options=opts, sampling_interval=rec.sampling_interval, units=rec.units)
+    fit = fit_rbf(rec, paper.DIM, paper.LAG, options=opts)
     steps = 100 if QUICK else 400
     starts = 50 if QUICK else 400
     net = rrmse_curve(fit.network, x, max_steps=steps, n_starts=starts, first=fit.first_unseen, level=LEVEL)
     ll = LocalLinearPredictor.from_series(x, paper.DIM, paper.LAG, horizon=fit.network.horizon, rows=fit.train_rows,
                                           stride=opts.stride)
     base = rrmse_curve(ll, x, max_steps=steps, n_starts=starts, first=fit.first_unseen, level=LEVEL,
-                       sampling_interval=rec.sampling_interval)
+                       sampling_interval=rec.dt)
 
     use_agg_if_headless()
     ax = plot_rrmse([net, base], x_units="samples",
-                    title=f"Fig. 6: RRMSE of the prediction ({net.n_starts} starts, unseen data)\n{rec.name}")
+                    title=f"Fig. 6: RRMSE of the prediction ({net.n_starts} starts, unseen data)\n{rec.label}")
     path = OUT / "fig06_rbf_rrmse.png"
     ax.figure.tight_layout()
     ax.figure.savefig(path, dpi=130)
-    print(f"Fig. 6 written to {path}  ({rec.description})")
+    print(f"Fig. 6 written to {path}  ({rec.describe()})")
     for c in (net, base):
         s = c.summary()
         cross = "not reached" if s["crossing_step"] is None else \

@@ -26,5 +26,8 @@ def test_rbf_example_quick_mode(script, figure, tmp_path, monkeypatch):
     out = ns["main"]()
     assert (tmp_path / figure).stat().st_size > 1000
     if script.startswith("fig07"):
-        spec, along, _ = out
+        spec, along, cmp, _ = out
         assert spec.ok and along.ok and np.all(np.isfinite(spec.per_sample))
+        # the three spectra of the comparison are there, in the same units (per sample)
+        ps = cmp.per_sample()
+        assert np.all(np.isfinite(ps["data"])) and np.all(np.isfinite(ps["flow"])) and ps["flow"][1] == 0.0

@@ -13,7 +13,6 @@ import math
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from scipy.spatial import cKDTree
 
 import floodjax as fj
 from floodjax.io import FileFormatError
@@ -30,7 +29,6 @@ from floodjax.rbf import (
     gaussian_design,
     load_network,
     model_spectrum,
-    read_series,
     rrmse_curve,
     save_network,
     settings_path,
@@ -53,21 +51,23 @@ def henon_x(n, skip=100):
 
 
 def correlation_dimension(x, dim=2, lag=1, lo=0.01, hi=0.2):
-    """A small Grassberger–Procaccia estimate: the slope of log C(r) against log r over
-    r in [lo, hi] × the attractor's extent, C from cKDTree pair counts (self pairs
-    removed). Used on the data and on the free run alike, so its bias cancels."""
-    Y = np.asarray(delay_embed(np.asarray(x), dim, lag))
-    r = np.geomspace(lo, hi, 10) * np.ptp(Y, axis=0).max()
-    tree = cKDTree(Y)
-    N = len(Y)
-    C = (tree.count_neighbors(tree, r) - N) / (N * (N - 1.0))
-    return float(np.polyfit(np.log(r), np.log(C), 1)[0])
+    """A Grassberger–Procaccia estimate: the least-squares slope of log C(r) against
+    log r over r in [lo, hi] × the attractor's extent, C from floodjax.timeseries'
+    correlation sum (exact pair counts; Theiler window 1). Used on the data and on the
+    free run alike, so its bias cancels."""
+    from floodjax.timeseries import correlation_sum
+
+    cs = correlation_sum(np.asarray(x), dims=(dim,), lag=lag, theiler=1, n_segments=0)
+    ext = np.ptp(np.asarray(delay_embed(np.asarray(x), dim, lag)), axis=0).max()
+    r, C = np.asarray(cs.radii), np.asarray(cs.C)[0]
+    sel = (r >= lo * ext) & (r <= hi * ext) & (C > 0)
+    return float(np.polyfit(np.log(r[sel]), np.log(C[sel]), 1)[0])
 
 
 @pytest.fixture(scope="module")
 def henon():
     x = henon_x(6000)
-    fit = fit_rbf(x, 2, 1, options=FitOptions(n_centres=100, n_train=1000, smoothing=1e-6, refine=None))
+    fit = fit_rbf(x, 2, 1, options=FitOptions(n_centres=100, n_train=1000, smoothing=1e-6, refine=None, selection=None))
     return x, fit
 
 
@@ -97,7 +97,7 @@ def test_affine_term_makes_linear_dynamics_exact():
     round-off level (1e-9 of the standard deviation) and the penalised Gaussian weights
     vanish — the documented role of the affine term."""
     x = 2.0 + np.cos(0.3 * np.arange(2000))
-    fit = fit_rbf(x, 2, 1, options=FitOptions(n_centres=10, n_train=500, smoothing=1e-3, refine=None))
+    fit = fit_rbf(x, 2, 1, options=FitOptions(n_centres=10, n_train=500, smoothing=1e-3, refine=None, selection=None))
     assert fit.closed_form.train_rrmse < 1e-9 and fit.closed_form.validation_rrmse < 1e-9
     assert float(jnp.max(jnp.abs(fit.network.weights))) < 1e-6
     # in standardised units the recurrence is z' = 2cos(0.3) z − z_prev: (a_prev, a_now) = (−1, 2cos 0.3)
@@ -137,7 +137,8 @@ def test_spectrum_agrees_with_the_shared_map_tool(henon):
     _, fit = henon
     net = fit.network
     a = model_spectrum(net, fit.last_state, n_transient=500, n_average=10_000)
-    b = fj.map_lyapunov_spectrum(net.map, net, jnp.asarray(fit.last_state), n_transient=500, n_average=10_000)
+    b = fj.map_lyapunov_spectrum(net.map, net, jnp.asarray(fit.last_state),
+                                 options=fj.MapLyapunovOptions(n_transient=500, n_average=10_000))
     assert np.allclose(a.per_iteration, np.asarray(b.exponents), rtol=0.02)
 
 
@@ -182,8 +183,8 @@ def test_lorenz_largest_exponent():
     dt = 0.02
     ts = np.arange(3000) * dt
     x = solve_ivp(f, (0, ts[-1]), u0, t_eval=ts, rtol=1e-10, atol=1e-10, method="DOP853").y[0]
-    fit = fit_rbf(x, 3, 5, options=FitOptions(n_centres=200, n_train=1000, stride=2, smoothing=1e-4, refine=None),
-                  sampling_interval=dt)
+    fit = fit_rbf(x, 3, 5, sampling_interval=dt, options=FitOptions(n_centres=200, n_train=1000, stride=2,
+                                                                    smoothing=1e-4, refine=None, selection=None))
     spec = model_spectrum(fit.network, fit.last_state, n_transient=1000, n_average=5000)
     assert spec.ok
     assert spec.per_second[0] == pytest.approx(LORENZ_L1, rel=0.20)
@@ -201,7 +202,8 @@ def test_smoothing_penalty_helps_on_noisy_data():
     errs = {}
     for lam in (0.0, 0.1):
         fit = fit_rbf(noisy, 2, 1, options=FitOptions(n_centres=300, n_train=300, smoothing=lam, refine=None,
-                                                      centre_rule=CentreRule.SUBSAMPLE, width_factors=(1 / 16,)))
+                                                      selection=None, centre_rule=CentreRule.SUBSAMPLE,
+                                                      width_factors=(1 / 16,)))
         rows = np.arange(fit.first_unseen, fit.first_unseen + 1000)
         pred = np.asarray(fit.network.predict(np.asarray(delay_embed(noisy, 2, 1))[rows]))
         errs[lam] = np.sqrt(np.mean((pred - clean[rows + 2]) ** 2)) / noisy.std()
@@ -217,14 +219,14 @@ def test_refinement_improves_badly_placed_centres():
     x = henon_x(2000)
     fit = fit_rbf(x, 2, 1, options=FitOptions(
         n_centres=12, n_train=600, smoothing=1e-6, centre_rule=CentreRule.SUBSAMPLE, seed=4,
-        refine=RefineOptions(learning_rate=3e-3, max_steps=1500, patience=300)))
+        refine=RefineOptions(learning_rate=3e-3, max_steps=1500, patience=300), selection=None))
     assert fit.refined is not None and fit.refine_steps > 0
     assert fit.refined.validation_rrmse < 0.7 * fit.closed_form.validation_rrmse
     assert fit.network is fit.refined.network and fit.used is fit.refined
     hist = fit.refine_history
     assert hist.shape[1] == 3 and np.all(np.diff(hist[:, 0]) > 0)
     d = fit.to_dict()
-    assert d["used"] == "refined" and d["closed_form"]["validation_rrmse"] > d["refined"]["validation_rrmse"]
+    assert d["used"]["stage"] == "refined" and d["closed_form"]["validation_rrmse"] > d["refined"]["validation_rrmse"]
 
 
 def test_per_centre_widths_start_from_the_shared_width():
@@ -233,7 +235,7 @@ def test_per_centre_widths_start_from_the_shared_width():
     exp(−B r²)), so the refined fit is never worse on validation than the closed form."""
     x = henon_x(1500)
     fit = fit_rbf(x, 2, 1, options=FitOptions(n_centres=20, n_train=500, smoothing=1e-4, refine=RefineOptions(
-        max_steps=60, per_centre_widths=True)))
+        max_steps=60, per_centre_widths=True), selection=None))
     assert fit.refined.network.log_width.shape == (20,)
     assert fit.refined.validation_rrmse <= fit.closed_form.validation_rrmse + 1e-15
     shared = fit.closed_form.network
@@ -250,7 +252,7 @@ def test_delay_map_structure_and_horizon_lag():
     x = henon_x(3000)
     xs = np.repeat(x, 2)  # a series where a lag of 2 samples is natural
     for h, L in ((2, 3), (1, 5)):
-        fit = fit_rbf(xs, 3, 2, options=FitOptions(n_centres=30, n_train=400, horizon=h, refine=None))
+        fit = fit_rbf(xs, 3, 2, options=FitOptions(n_centres=30, n_train=400, horizon=h, refine=None, selection=None))
         T = fit.network.map
         assert T.state_size == L and fit.last_state.shape == (L,)
         s = jnp.asarray(fit.last_state)
@@ -342,27 +344,96 @@ def test_save_load_roundtrip_and_damaged_files(henon, tmp_path):
         load_network(tmp_path / "missing.eqx")
 
 
-def test_read_series_through_the_table_reader(tmp_path):
-    """read_series: a CSV with a time column gives the values and Δt; a headerless
-    single column has no Δt unless given; a non-uniform time column and a non-number
-    are reported with the file line."""
+def test_deprecated_record_names_point_to_the_timeseries_package(tmp_path):
+    """The first pass's floodjax.rbf.read_series / ship_roll_record / Series are kept as
+    deprecated aliases of floodjax.timeseries' (one home for records): each warns and
+    gives a floodjax.timeseries.Series (the reader's own checks are tested in
+    tests/test_timeseries.py)."""
+    import floodjax.rbf as rbf
+    from floodjax.timeseries import Series
+
     t = np.arange(50) * 0.05
-    v = np.sin(t)
     f = tmp_path / "rec.csv"
-    f.write_text("time,phi_deg\n" + "\n".join(f"{a:.4f},{b:.6f}" for a, b in zip(t, v)))
-    s = read_series(f)
-    assert s.sampling_interval == pytest.approx(0.05) and s.units == "deg" and np.allclose(s.values, v, atol=1e-6)
-    g = tmp_path / "one.txt"
-    g.write_text("\n".join(f"{b:.6f}" for b in v))
-    assert read_series(g).sampling_interval is None
-    assert read_series(g, sampling_interval=0.1).sampling_interval == 0.1
-    t2 = t.copy()
-    t2[20:] += 0.02
-    h = tmp_path / "jitter.csv"
-    h.write_text("time,phi_deg\n" + "\n".join(f"{a:.4f},{b:.6f}" for a, b in zip(t2, v)))
-    with pytest.raises(ValueError, match="not uniform.*file line 22"):
-        read_series(h)
-    k = tmp_path / "bad.csv"
-    k.write_text("time,phi_deg\n0,1\n0.05,abc\n")
-    with pytest.raises(ValueError, match="file line 3"):
-        read_series(k)
+    f.write_text("time,phi_deg\n" + "\n".join(f"{a:.4f},{b:.6f}" for a, b in zip(t, np.sin(t))))
+    with pytest.warns(DeprecationWarning, match="floodjax.timeseries.read_series"):
+        s = rbf.read_series(f)
+    assert isinstance(s, Series) and s.dt == pytest.approx(0.05) and s.units == "deg"
+    with pytest.warns(DeprecationWarning, match="floodjax.timeseries.Series"):
+        assert rbf.Series is Series
+    with pytest.raises(AttributeError):
+        rbf.no_such_name
+
+
+# ---------------------------------------------------------------------------- three spectra
+def test_compare_spectra_henon_model_and_data_against_sprott(henon):
+    """compare_spectra puts the network's spectrum beside the record's own (Sano–Sawada,
+    floodjax.timeseries, same n = 2, τ = 1): on the Hénon x-series both are within 10 %
+    of Sprott's λ1 = 0.4192 and λ2 = −1.6232 per iteration (one sample per iteration;
+    a local-linear estimate of λ2 from 6000 points is good to a few per cent). A map has
+    no tangent flow: `flow` is None, and with a sampling interval of 1 per second equals
+    per sample. The paper's values come along for the tables."""
+    from floodjax.rbf import compare_spectra
+
+    x, fit = henon
+    c = compare_spectra(fit, x, n_transient=500, n_average=5000, neighbours=10, dt=1.0)
+    ps = c.per_sample()
+    assert c.flow is None and ps["flow"] is None and c.model.ok
+    for key in ("model", "data"):
+        assert ps[key][0] == pytest.approx(HENON_L1, rel=0.10)
+        assert ps[key][1] == pytest.approx(HENON_L2, rel=0.10)
+    assert np.allclose(c.per_second()["data"], ps["data"])
+    s = c.summary()
+    assert s["per_sample"]["paper_model"][0] == 0.0123 and s["kaplan_yorke"]["paper_data"] == 2.20
+    json.dumps(fj.io.to_jsonable(s))
+
+
+def test_embedded_flow_reference_inserts_the_phase_exponent():
+    """A delay embedding of a forced flow's record sees {λ1, 0, λ2, ...}: the zero of the
+    forcing phase is inserted in order (exact), an autonomous flow's exponents are taken as
+    they are, and missing entries are NaN."""
+    from floodjax.rbf import embedded_flow_reference
+
+    assert np.array_equal(embedded_flow_reference([0.19, -0.32, -0.51, -0.57], 4, forced=True),
+                          [0.19, 0.0, -0.32, -0.51])
+    assert np.array_equal(embedded_flow_reference([-0.1, -0.2], 3, forced=True), [0.0, -0.1, -0.2])
+    r = embedded_flow_reference([0.9, 0.0, -14.6], 4, forced=False)
+    assert np.array_equal(r[:3], [0.9, 0.0, -14.6]) and np.isnan(r[3])
+
+
+# ---------------------------------------------------------------------------- free-run selection
+def test_attractor_mismatch_separates_chaos_from_a_periodic_orbit():
+    """The sliced Wasserstein-1 mismatch of delay vectors (floodjax.rbf.attractor_mismatch):
+    exactly 0 for a series against itself; small (< 0.05 standard deviations) for two
+    disjoint 3000-point segments of the same Hénon orbit (the sampling error of 1–99 %
+    quantiles of 3000 points is ~0.02); large (> 0.2) for a period-2 orbit of the same
+    mean and variance — the failure the free-run selection guards against."""
+    from floodjax.rbf import attractor_mismatch
+
+    x = henon_x(6000)
+    a, b = x[:3000], x[3000:]
+    assert attractor_mismatch(a, a, dim=2, lag=1) == 0.0
+    assert attractor_mismatch(b, a, dim=2, lag=1) < 0.05
+    p2 = a.mean() + a.std() * np.where(np.arange(3000) % 2 == 0, 1.0, -1.0)
+    assert attractor_mismatch(p2, a, dim=2, lag=1) > 0.2
+    with pytest.raises(ValueError, match="longer than"):
+        attractor_mismatch(a[:2], a, dim=2, lag=1)
+
+
+def test_free_run_selection_reports_its_candidates(henon):
+    """With a FreeRunSelection the fit runs the near-best closed forms freely and reports
+    every candidate (stage, λ, B, validation error, mismatch, bounded); the network used
+    is a bounded candidate with the smallest mismatch, and its validation error is within
+    the stated tolerance of the best (here without refinement)."""
+    from floodjax.rbf import FreeRunSelection
+
+    x, _ = henon
+    sel = FreeRunSelection(n_steps=3000, n_transient=500, max_candidates=4)
+    fit = fit_rbf(x, 2, 1, options=FitOptions(n_centres=100, n_train=1000, smoothing=(1e-6, 1e-4), refine=None,
+                                              selection=sel))
+    rep = fit.selection
+    assert rep is not None and rep.ok and 1 <= rep.n_candidates <= 4
+    i = rep.chosen
+    assert rep.mismatch[i] == np.min(rep.mismatch[rep.bounded])
+    assert rep.validation_rrmse[i] <= sel.tolerance * np.min(fit.grid_validation) * (1 + 1e-12)
+    assert fit.used.mismatch == pytest.approx(rep.mismatch[i]) and fit.used.validation_rrmse < 0.01
+    assert fit.to_dict()["selection"]["candidates"] == rep.n_candidates

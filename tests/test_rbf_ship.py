@@ -12,7 +12,7 @@ import pytest
 
 import floodjax as fj
 from floodjax.lyapunov import LyapunovOptions
-from floodjax.rbf import FitOptions, SpectrumOrbit, fit_rbf, free_run, model_spectrum, ship_roll_record
+from floodjax.rbf import FitOptions, SpectrumOrbit, fit_rbf, free_run, model_spectrum, ship_record
 
 
 @pytest.mark.slow
@@ -34,7 +34,7 @@ def test_ship_record_free_run_and_spectrum_against_the_tangent_flow():
       0.09–0.26 1/s over six centre draws; the flooded ship has periodic windows next
       to A1 = 0.7, e.g. at 0.705), so only chaos and the order of magnitude are asserted.
     """
-    rec = ship_roll_record(8000)
+    rec = ship_record(8000)
     x = rec.values
     ref = fj.lyapunov_spectrum(
         fj.FloodedShip(), fj.default_params(Omega=3.5, A0=1.0, A1=0.7),
@@ -42,7 +42,7 @@ def test_ship_record_free_run_and_spectrum_against_the_tangent_flow():
     )
     lam = np.asarray(ref.exponents)  # 1/s: ≈ 0.19, −0.32, −0.51, −0.57
     assert lam[0] > 0.1
-    fit = fit_rbf(x, 4, 7, options=FitOptions(stride=3, refine=None, seed=1), sampling_interval=rec.sampling_interval,
+    fit = fit_rbf(x, 4, 7, options=FitOptions(stride=3, refine=None, seed=1), sampling_interval=rec.dt,
                   units="deg")
     assert fit.ok
     run = free_run(fit.network, fit.last_state, 3000)

@@ -101,11 +101,14 @@ def plot_rrmse(curves: Sequence, *, ax=None, x_units: str = "steps", show_level:
 
 
 def plot_rbf_spectrum(spec, *, ax=None, units: str = "per_sample", reference: Optional[Sequence[float]] = None,
-                      reference_label: str = "reference", title: Optional[str] = None):
+                      reference_label: str = "reference", references: Sequence = (), title: Optional[str] = None):
     """Running averages of the model's exponents (the paper's Fig. 7), from a
     :class:`~floodjax.rbf.ModelSpectrum`, in ``units`` ``"per_sample"``,
     ``"per_second"`` or ``"per_iteration"``; optional `reference` exponents (same units)
-    drawn as dashed lines. **Returns** the Axes."""
+    drawn as dashed lines, and further `references`, a sequence of ``(label, exponents)``
+    pairs (e.g. the data spectrum and the tangent flow of
+    :class:`~floodjax.rbf.SpectrumComparison`), drawn dotted, dash-dotted, ... (NaN
+    entries skipped). **Returns** the Axes."""
     ax = new_axes(ax)
     s = spec.spectrum
     h = np.asarray(s.history)
@@ -120,10 +123,16 @@ def plot_rbf_spectrum(spec, *, ax=None, units: str = "per_sample", reference: Op
     colors = ["tab:red", "tab:blue", "tab:green", "tab:purple", "tab:brown", "tab:gray"]
     for i in range(h.shape[1]):
         ax.plot(it, h[:, i] * factor, lw=1.1, color=colors[i % len(colors)], label=f"λ{i + 1} → {h[-1, i] * factor:.4g}")
-    if reference is not None:
-        for i, r in enumerate(reference):
-            ax.axhline(r, color=colors[i % len(colors)], lw=0.8, ls="--",
-                       label=reference_label if i == 0 else None)
+    refs = ([(reference_label, reference)] if reference is not None else []) + list(references)
+    styles = ["--", ":", "-.", (0, (5, 1, 1, 1, 1, 1))]
+    for j, (label, values) in enumerate(refs):
+        first = True
+        for i, r in enumerate(np.asarray(values, dtype=float)):
+            if not np.isfinite(r):
+                continue
+            ax.axhline(r, color=colors[i % len(colors)], lw=0.8, ls=styles[j % len(styles)],
+                       label=label if first else None)
+            first = False
     ax.axhline(0.0, color="k", lw=0.6)
     ax.set_xlabel("iterations averaged")
     ax.set_ylabel({"per_iteration": "exponent [1/iteration]", "per_sample": "exponent [1/sample]",

@@ -512,6 +512,7 @@ def _solve_normal(AtA, Atb, G, smoothing, M):
     return spd_solve(K, Atb)
 
 
+@eqx.filter_jit
 def solve_weights(Z: Float[ArrayLike, "N n"], t: Float[ArrayLike, " N"], centres: Float[ArrayLike, "M n"], width,
                   smoothing):
     """The closed-form smoothing-RBI solution (traceable): ``(weights (M,), linear (n,),

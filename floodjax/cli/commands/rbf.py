@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common import CLIError, add_json_argument, print_json, progress
+from ..common import CLIError, add_json_argument, add_model_arguments, print_json, progress, resolve_model_and_params
 
 
 def register(sub):
@@ -24,11 +24,9 @@ def register(sub):
     p.add_argument("file", type=Path, help="the record (CSV / whitespace text / .npy)")
     g = p.add_argument_group("input")
     g.add_argument("--column", default=None, help="value column: header name or 0-based index (default: phi/roll/x, "
-                   "else the first column that is not time)")
-    g.add_argument("--time-col", default=None, help="time column (default: 'time'/'t'; column 0 of a headerless file "
-                   "with two or more columns)")
-    g.add_argument("--dt", type=float, default=None, help="sampling interval [s] (needed without a time column for "
-                   "exponents per second)")
+                   "else the last column)")
+    g.add_argument("--time-col", default=None, help="time column (default: a column named 'time'/'t')")
+    g.add_argument("--dt", type=float, default=None, help="sampling interval [s] (required without a time column)")
     g.add_argument("--delimiter", default=None, help="column delimiter (default: detected)")
     m = p.add_argument_group("model (defaults: the paper's)")
     m.add_argument("--dim", type=int, default=4, help="embedding dimension n (default 4)")
@@ -41,7 +39,15 @@ def register(sub):
     m.add_argument("--validation", type=int, default=None, help="held-out delay vectors (default train/4)")
     m.add_argument("--stride", type=int, default=1, help="rows between training vectors (default 1: consecutive)")
     m.add_argument("--start", type=int, default=0, help="first sample of the training window (default 0)")
-    m.add_argument("--smoothing", type=float, default=0.01, help="trade-off parameter λ (default 0.01)")
+    m.add_argument("--smoothing", type=float, nargs="+", default=None,
+                   help="trade-off parameter λ: one value, or a grid tried with the widths (default 1e-6 ... 1e-2; "
+                   "the paper: 0.01)")
+    m.add_argument("--paper", action="store_true",
+                   help="the paper's method exactly: λ = 0.01, closed form only, B by validation, no free-run "
+                   "selection (other model options still apply)")
+    m.add_argument("--no-selection", action="store_true",
+                   help="choose the network by its one-step validation error alone (default: among the near-best "
+                   "by validation, the one whose free run matches the data's attractor; docs/rbf.md)")
     m.add_argument("--centre-rule", choices=["kmeans", "subsample"], default="kmeans",
                    help="centre selection (default kmeans)")
     m.add_argument("--width", type=float, default=None, help="fixed width B (standardised units) instead of "
@@ -65,6 +71,15 @@ def register(sub):
     a.add_argument("--average", type=int, default=10000, help="spectrum: iterations averaged (default 10000)")
     a.add_argument("--orbit", choices=["free_run", "data"], default="free_run",
                    help="spectrum along the network's free run (default) or along the record")
+    a.add_argument("--no-data-spectrum", action="store_true",
+                   help="skip the record's own spectrum (Sano–Sawada, same n and τ, k = --data-neighbours)")
+    a.add_argument("--data-neighbours", type=int, default=35, help="neighbours of the data spectrum (default 35)")
+    f = p.add_argument_group("tangent-flow reference (for a record simulated from a floodjax model)")
+    f.add_argument("--flow-reference", action="store_true",
+                   help="also compute the tangent-flow spectrum of --model with --set/--params and compare the "
+                   "embedded reference {λ1, 0, λ2, ...} (forced flows) with the network's and the data's")
+    f.add_argument("--flow-average", type=int, default=1000, help="forcing periods averaged (default 1000)")
+    add_model_arguments(f)
     o = p.add_argument_group("output")
     o.add_argument("--plot-dir", type=Path, default=None, help="write rbf_free_run.png, rbf_rrmse.png and "
                    "rbf_spectrum.png here")
@@ -81,6 +96,15 @@ def _column(spec):
     return int(spec) if spec.strip().lstrip("-").isdigit() else spec
 
 
+def _references(comparison) -> dict:
+    """The data and flow spectra per sample as the references of the spectrum plot."""
+    ps = comparison.per_sample()
+    refs = [("data (Sano–Sawada)", ps["data"])]
+    if ps["flow"] is not None:
+        refs.append(("tangent flow {λ1, 0, λ2, ...}", ps["flow"]))
+    return {"references": refs}
+
+
 def _fmt(v):
     return "   n/a   " if v is None else f"{v: .5f}"
 
@@ -95,23 +119,24 @@ def run(args) -> int:
         SpectrumOrbit,
         fit_rbf,
         free_run,
+        compare_spectra,
         model_spectrum,
-        read_series,
         rrmse_curve,
         save_network,
     )
+    from ...timeseries import read_series
     from ...rbf import paper
     from ...status import Status
 
     quiet = args.quiet or args.json
     try:
-        series = read_series(args.file, column=_column(args.column), time=_column(args.time_col),
-                             sampling_interval=args.dt, delimiter=args.delimiter)
+        series = read_series(args.file, column=_column(args.column), time=_column(args.time_col), dt=args.dt,
+                             delimiter=args.delimiter)
     except FileNotFoundError as e:
         raise CLIError(str(e)) from None
-    x, dt = series.values, series.sampling_interval
-    progress(f"{args.file}: {x.size} samples" + (f", Δt = {dt:g} s" if dt else " (no sampling interval: exponents "
-             "per sample only)"), quiet=quiet)
+    x, dt = series.values, series.dt
+    progress(f"{args.file}: {x.size} samples, Δt = {dt:g} s", quiet=quiet)
+    flow_mp = resolve_model_and_params(args)[:2] if args.flow_reference else None
     for name in ("free_run", "rrmse_steps", "rrmse_starts", "average"):
         if getattr(args, name) < (2 if name == "rrmse_starts" else 1):
             raise CLIError(f"--{name.replace('_', '-')} must be >= {2 if name == 'rrmse_starts' else 1}")
@@ -119,14 +144,20 @@ def run(args) -> int:
         learning_rate=args.learning_rate, max_steps=args.refine_steps, patience=args.patience,
         per_centre_widths=args.per_centre_widths,
         method=RefineMethod.JOINT if args.joint else RefineMethod.VARIABLE_PROJECTION)
-    opts = FitOptions(
-        n_centres=args.centres, n_train=args.train, n_validation=args.validation, smoothing=args.smoothing,
-        horizon=args.horizon, centre_rule=CentreRule(args.centre_rule), width=args.width, start=args.start,
-        stride=args.stride, seed=args.seed, refine=refine,
-    )
+    common = dict(n_centres=args.centres, n_train=args.train, n_validation=args.validation, horizon=args.horizon,
+                  centre_rule=CentreRule(args.centre_rule), width=args.width, start=args.start, stride=args.stride,
+                  seed=args.seed)
+    if args.smoothing is not None:
+        common["smoothing"] = tuple(args.smoothing)
+    if args.paper:
+        opts = FitOptions.paper(**common)
+    else:
+        opts = FitOptions(refine=refine, **common)
+        if args.no_selection:
+            opts = opts.replace(selection=None)
     progress(f"fitting {args.centres} Gaussian bases to {args.train} delay vectors (n = {args.dim}, τ = {args.lag}) ...",
              quiet=quiet)
-    fit = fit_rbf(x, args.dim, args.lag, options=opts, sampling_interval=dt, units=series.units)
+    fit = fit_rbf(series, args.dim, args.lag, options=opts)
     if not fit.ok:
         raise CLIError("the fit failed (non-finite linear algebra); try a larger --smoothing or fewer --centres")
     net = fit.network
@@ -157,6 +188,7 @@ def run(args) -> int:
         "rrmse": curve.summary(),
         "rrmse_local_linear": base.summary(),
         "spectrum": spec.summary(),
+        "spectra": None,
         "paper": {
             "model_spectrum_per_sample": list(paper.MODEL_SPECTRUM),
             "model_dimension": paper.MODEL_DIMENSION,
@@ -165,6 +197,14 @@ def run(args) -> int:
             "useful_prediction_steps": paper.USEFUL_PREDICTION_STEPS,
         },
     }
+    comparison = None
+    if not args.no_data_spectrum or flow_mp is not None:
+        progress("spectrum of the data (Sano–Sawada)" + (" and of the tangent flow" if flow_mp else "") + " ...",
+                 quiet=quiet)
+        fm, fp = flow_mp if flow_mp is not None else (None, None)
+        comparison = compare_spectra(fit, series, model=spec, neighbours=args.data_neighbours, flow=flow_mp is not None,
+                                     flow_model=fm, flow_params=fp, flow_average=args.flow_average)
+        result["spectra"] = comparison.summary()
     figs = {}
     if args.plot_dir is not None:
         from ...plotting.rbf import plot_free_run, plot_rbf_spectrum, plot_rrmse
@@ -178,7 +218,8 @@ def run(args) -> int:
         figs["rrmse"] = str(args.plot_dir / "rbf_rrmse.png")
         ax.figure.tight_layout()
         ax.figure.savefig(figs["rrmse"], dpi=130)
-        ax = plot_rbf_spectrum(spec, title="Lyapunov spectrum of the fitted map")
+        ax = plot_rbf_spectrum(spec, title="Lyapunov spectrum of the fitted map",
+                               **({} if comparison is None else dict(units="per_sample", **_references(comparison))))
         figs["spectrum"] = str(args.plot_dir / "rbf_spectrum.png")
         ax.figure.tight_layout()
         ax.figure.savefig(figs["spectrum"], dpi=130)
@@ -192,13 +233,15 @@ def run(args) -> int:
         return 0 if ok else 1
     cf, rf = fit.closed_form, fit.refined
     print(f"RBF network: {net.n_centres} bases, n = {net.dim}, τ = {net.lag}, horizon {net.horizon} sample(s), "
-          f"λ = {args.smoothing:g}")
+          f"λ = {fit.used.smoothing:g}")
     print(f"  closed form: one-step RRMSE train {cf.train_rrmse:.4g}, validation {cf.validation_rrmse:.4g}, "
           f"B = {cf.width:.4g} (heuristic × {cf.width / fit.width_heuristic:.3g})")
     if rf is not None:
         print(f"  refined:     one-step RRMSE train {rf.train_rrmse:.4g}, validation {rf.validation_rrmse:.4g} "
               f"({fit.refine_steps} Adam steps{', stopped early' if fit.refine_stopped_early else ''})")
-    print(f"  used: {fit.used.stage.value}")
+    print(f"  used: {fit.used.stage.value}" + ("" if fit.selection is None else
+          f" (free-run selection: attractor mismatch {fit.selection.chosen_mismatch:.3g} among "
+          f"{fit.selection.n_candidates} candidates)"))
     fr = run_.summary()
     print(f"free run: {fr['status']}, {fr['valid_iterations']} iterations, range {fr['min']:.4g} … {fr['max']:.4g} "
           f"(data {np.min(x):.4g} … {np.max(x):.4g})")
@@ -212,17 +255,23 @@ def run(args) -> int:
 
     print(f"RRMSE reaches {args.level:g}: network after {_cross(cs)}; local linear after {_cross(bs)} "
           f"(paper: useful for about {paper.USEFUL_PREDICTION_STEPS} steps)")
-    print(f"Lyapunov spectrum ({spec.orbit.value}, {spec.spectrum.summary()['status']}), per sample "
-          f"[per second]      paper model   paper data")
     ps = spec.per_sample
-    psec = spec.per_second
+    data_ps = None if comparison is None else comparison.per_sample()["data"]
+    flow_ps = None if comparison is None else comparison.per_sample()["flow"]
+    print(f"Lyapunov spectra per sample (Δt = {dt:g} s): network ({spec.orbit.value}, "
+          f"{spec.spectrum.summary()['status']}), data (Sano–Sawada), tangent flow; paper model (Fig. 7), data (Fig. 4)")
+    print("         network     data        flow       paper model  paper data")
     for i in range(ps.size):
-        sec = f"[{psec[i]: .4f}]" if psec is not None else ""
         pm = paper.MODEL_SPECTRUM[i] if i < 4 else None
         pd = paper.DATA_SPECTRUM[i] if i < 4 else None
-        print(f"  λ{i + 1} = {ps[i]: .5f} {sec:>11}    {_fmt(pm)}    {_fmt(pd)}")
-    print(f"  Kaplan–Yorke dimension {spec.kaplan_yorke_dimension:.3f} (paper: model {paper.MODEL_DIMENSION}, data "
-          f"{paper.DATA_DIMENSION})")
+        dd = None if data_ps is None else float(data_ps[i])
+        ff = None if flow_ps is None else float(flow_ps[i])
+        print(f"  λ{i + 1}  {_fmt(float(ps[i]))}  {_fmt(dd)}  {_fmt(ff)}  {_fmt(pm)}    {_fmt(pd)}")
+    dims = None if comparison is None else comparison.dimensions()
+    print(f"  Kaplan–Yorke dimension: network {spec.kaplan_yorke_dimension:.3f}"
+          + ("" if dims is None else f", data {dims['data']:.3f}")
+          + ("" if dims is None or dims["flow"] is None else f", flow {dims['flow']:.3f}")
+          + f" (paper: model {paper.MODEL_DIMENSION}, data {paper.DATA_DIMENSION})")
     if figs:
         print("figures: " + ", ".join(figs.values()))
     if args.save is not None:
