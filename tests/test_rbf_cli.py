@@ -24,12 +24,14 @@ def _henon_csv(path, n=2500):
 def test_cli_rbf_json_plots_and_save(capsys, tmp_path):
     """``floodjax rbf FILE --json --plot-dir DIR --save net.eqx`` on the Hénon x-series:
     machine-readable fit, free run, RRMSE (network and local-linear baseline) and
-    spectrum (λ1 per sample within 10 % of 0.4192, Sprott 2003), the three figures, and
-    a saved network that loads back."""
+    spectrum (λ1 per sample within 10 % of 0.4192, Sprott 2003) with the record's own
+    Sano–Sawada spectrum beside it (also within 10 %: Hénon's exponents are well resolved
+    by local linear fits), the three figures, and a saved network that loads back."""
     f = _henon_csv(tmp_path / "henon.csv")
     code = main(["rbf", str(f), "--dim", "2", "--lag", "1", "--centres", "60", "--train", "600", "--smoothing", "1e-6",
                  "--free-run", "500", "--rrmse-steps", "30", "--rrmse-starts", "60", "--transient", "200",
-                 "--average", "4000", "--no-refine", "--json", "--plot-dir", str(tmp_path / "figs"),
+                 "--average", "4000", "--no-refine", "--no-selection", "--data-neighbours", "10", "--json",
+                 "--plot-dir", str(tmp_path / "figs"),
                  "--save", str(tmp_path / "net.eqx")])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
@@ -39,6 +41,9 @@ def test_cli_rbf_json_plots_and_save(capsys, tmp_path):
     assert out["rrmse"]["one_step_rrmse"] < 0.01 and out["rrmse_local_linear"]["n_starts"] == 60
     assert out["spectrum"]["per_sample"][0] == pytest.approx(0.4192, rel=0.1)
     assert out["paper"]["model_spectrum_per_sample"][0] == 0.0123
+    sp = out["spectra"]
+    assert sp["per_sample"]["data"][0] == pytest.approx(0.4192, rel=0.1) and sp["per_sample"]["flow"] is None
+    assert sp["per_sample"]["model"] == out["spectrum"]["per_sample"] and "Sano-Sawada" in sp["data_method"]
     for name in ("free_run", "rrmse", "spectrum"):
         assert Path(out["figures"][name]).stat().st_size > 1000
     net = load_network(tmp_path / "net.eqx")
@@ -51,10 +56,11 @@ def test_cli_rbf_text_output(capsys, tmp_path):
     f = _henon_csv(tmp_path / "henon.csv", 2000)
     code = main(["rbf", str(f), "--dim", "2", "--lag", "1", "--centres", "40", "--train", "500", "--smoothing", "1e-6",
                  "--free-run", "300", "--rrmse-steps", "25", "--rrmse-starts", "40", "--transient", "100",
-                 "--average", "1000", "--refine-steps", "40"])
+                 "--average", "1000", "--refine-steps", "40", "--selection-steps", "1500", "--data-neighbours", "10"])
     assert code == 0
     text = capsys.readouterr().out
-    for piece in ("closed form", "refined", "free run: SUCCESS", "RRMSE reaches 0.5", "paper model", "Kaplan–Yorke"):
+    for piece in ("closed form", "refined", "free-run selection", "free run: SUCCESS", "RRMSE reaches 0.5",
+                  "paper model", "data", "Kaplan–Yorke"):
         assert piece in text
 
 

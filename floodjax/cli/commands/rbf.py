@@ -48,6 +48,8 @@ def register(sub):
     m.add_argument("--no-selection", action="store_true",
                    help="choose the network by its one-step validation error alone (default: among the near-best "
                    "by validation, the one whose free run matches the data's attractor; docs/rbf.md)")
+    m.add_argument("--selection-steps", type=int, default=11000,
+                   help="free-run iterations per candidate of the selection (default 11000)")
     m.add_argument("--centre-rule", choices=["kmeans", "subsample"], default="kmeans",
                    help="centre selection (default kmeans)")
     m.add_argument("--width", type=float, default=None, help="fixed width B (standardised units) instead of "
@@ -113,6 +115,7 @@ def run(args) -> int:
     from ...rbf import (
         CentreRule,
         FitOptions,
+        FreeRunSelection,
         LocalLinearPredictor,
         RefineMethod,
         RefineOptions,
@@ -152,9 +155,11 @@ def run(args) -> int:
     if args.paper:
         opts = FitOptions.paper(**common)
     else:
-        opts = FitOptions(refine=refine, **common)
-        if args.no_selection:
-            opts = opts.replace(selection=None)
+        if args.selection_steps < 2:
+            raise CLIError("--selection-steps must be >= 2")
+        sel = None if args.no_selection else FreeRunSelection(n_steps=args.selection_steps,
+                                                              n_transient=min(1000, args.selection_steps // 4))
+        opts = FitOptions(refine=refine, selection=sel, **common)
     progress(f"fitting {args.centres} Gaussian bases to {args.train} delay vectors (n = {args.dim}, τ = {args.lag}) ...",
              quiet=quiet)
     fit = fit_rbf(series, args.dim, args.lag, options=opts)
