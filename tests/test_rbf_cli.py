@@ -73,3 +73,6 @@ def test_cli_rbf_bad_input(capsys, tmp_path):
     assert "horizon must divide lag" in capsys.readouterr().err
     assert main(["rbf", str(f), "--dim", "2", "--lag", "1", "--train", "5000"]) == 2
     assert "need at least" in capsys.readouterr().err
+    assert main(["rbf", str(f), "--dim", "2", "--lag", "1", "--flow-reference", "--flow-preset", "provisional",
+                 "--model", "lorenz"]) == 2
+    assert "--flow-preset applies to the flooded_ship model" in capsys.readouterr().err

@@ -21,11 +21,9 @@ __all__ = ["ship_record", "record_flow_parameters", "embedded_flow_reference"]
 
 
 def _provisional(**overrides):
-    # PRE-MERGE: main's default preset is still the provisional one; becomes
-    # floodjax.models.flooded_ship.provisional_params when the calibrated preset lands
-    from ..models import FloodedShip
+    from ..models.flooded_ship import provisional_params
 
-    return FloodedShip().default_params().replace(**{**TANK_PARAMETERS, **overrides})
+    return provisional_params(**{**TANK_PARAMETERS, **overrides})
 
 
 def ship_record(n_samples: int = 12_000, *, dt: float = TANK_DT, A1: float = TANK_PARAMETERS["A1"],

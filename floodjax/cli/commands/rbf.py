@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common import CLIError, add_json_argument, add_model_arguments, print_json, progress, resolve_model_and_params
+from ..common import (CLIError, add_json_argument, add_model_arguments, parse_assignments, print_json, progress,
+                      resolve_model_and_params)
 
 
 def register(sub):
@@ -81,6 +82,9 @@ def register(sub):
                    help="also compute the tangent-flow spectrum of --model with --set/--params and compare the "
                    "embedded reference {λ1, 0, λ2, ...} (forced flows) with the network's and the data's")
     f.add_argument("--flow-average", type=int, default=1000, help="forcing periods averaged (default 1000)")
+    f.add_argument("--flow-preset", choices=["calibrated", "provisional"], default=None,
+                   help="flooded_ship only: start from this coefficient preset before --set (the synthetic tank "
+                   "record of floodjax.timeseries uses 'provisional' with Omega=3.5, A0=1, A1=0.7)")
     add_model_arguments(f)
     o = p.add_argument_group("output")
     o.add_argument("--plot-dir", type=Path, default=None, help="write rbf_free_run.png, rbf_rrmse.png and "
@@ -96,6 +100,29 @@ def _column(spec):
     if spec is None:
         return None
     return int(spec) if spec.strip().lstrip("-").isdigit() else spec
+
+
+def _flow_model(args):
+    """(model, params) of the tangent-flow reference: --model/--set/--params, or, with
+    --flow-preset, the flooded ship's preset with the --set values on top."""
+    model, params = resolve_model_and_params(args)[:2]
+    if args.flow_preset is None:
+        return model, params
+    from ...models import FloodedShip
+    from ...models.flooded_ship import default_params
+
+    if not isinstance(model, FloodedShip):
+        raise CLIError(f"--flow-preset applies to the flooded_ship model, not {type(model).__name__}")
+    if args.params is not None:
+        raise CLIError("--flow-preset and --params cannot be combined (put the preset's values in the file)")
+    values = parse_assignments(model.params_class, args.assignments)
+    params = default_params(preset=args.flow_preset).replace(**values) if values else \
+        default_params(preset=args.flow_preset)
+    try:
+        model.validate(params)
+    except ValueError as e:
+        raise CLIError(str(e)) from None
+    return model, params
 
 
 def _references(comparison) -> dict:
@@ -139,7 +166,7 @@ def run(args) -> int:
         raise CLIError(str(e)) from None
     x, dt = series.values, series.dt
     progress(f"{args.file}: {x.size} samples, Δt = {dt:g} s", quiet=quiet)
-    flow_mp = resolve_model_and_params(args)[:2] if args.flow_reference else None
+    flow_mp = _flow_model(args) if args.flow_reference else None
     for name in ("free_run", "rrmse_steps", "rrmse_starts", "average"):
         if getattr(args, name) < (2 if name == "rrmse_starts" else 1):
             raise CLIError(f"--{name.replace('_', '-')} must be >= {2 if name == 'rrmse_starts' else 1}")
