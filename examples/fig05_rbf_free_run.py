@@ -34,8 +34,8 @@ def record():
 
 def fit_paper_network(rec):
     """The paper's sizes (200 bases, 1000 training vectors); λ and B on floodjax's grid by
-    validation, the optax refinement, and the network chosen by its free run among the
-    near-best by validation (docs/rbf.md, "Robustness of the free run")."""
+    validation (the paper's 0.01 over-smooths in floodjax's normalisation: docs/rbf.md,
+    "Robustness of the free run"), then the optax refinement."""
     opts = FitOptions(n_centres=paper.N_CENTRES, n_train=paper.N_TRAIN, stride=3,
                       refine=RefineOptions(max_steps=60 if QUICK else 300))
     return fit_rbf(rec, paper.DIM, paper.LAG, options=opts)
@@ -72,7 +72,7 @@ def main():
     print(f"Fig. 5 written to {path}  ({rec.describe()})")
     print(f"  settings (paper = floodjax): n = {paper.DIM}, τ = {paper.LAG}, {paper.N_CENTRES} bases, {paper.N_TRAIN} "
           f"training data, {paper.FREE_RUN} free-run iterations; λ: paper {paper.SMOOTHING}, floodjax "
-          f"{fit.used.smoothing:g} (grid by validation and free run)")
+          f"{fit.used.smoothing:g} (grid by validation)")
     print(f"  closed form: one-step RRMSE validation {cf.validation_rrmse:.3g}, B = {cf.width:.3g} (standardised), "
           f"{cf.network.width_in_units:.3g} 1/deg²")
     print(f"  refined:     one-step RRMSE validation {rf.validation_rrmse:.3g} ({fit.refine_steps} Adam steps); "

@@ -6,8 +6,9 @@ spectrum of the model that produced the SYNTHETIC record ({λ1, 0, λ2, λ3}: th
 embedding lives in the extended phase space with the forcing phase), all per sample and
 per second (floodjax.rbf.compare_spectra), with the paper's model (Fig. 7) and data
 (Fig. 4) values beside them. In full mode also the spread over an ensemble of networks
-(centre draws and training windows), with the free-run selection and with the first
-pass's rule (λ = 0.01, network by validation alone).
+(centre draws and training windows), with floodjax's default rule (λ and B by validation,
+refined) and with the first pass's (λ = 0.01 fixed), whose free runs were chaotic half as
+often (docs/rbf.md, "Robustness of the free run").
 
 Same network and record as examples/fig05_rbf_free_run.py.
 
@@ -80,15 +81,15 @@ def main():
         starts = [0, 1000, 2000, 3000, 0, 1000, 2000, 3000]
         common = dict(seeds=range(8), starts=starts, sampling_interval=dt)
         ens = ensemble_spectrum(x, paper.DIM, paper.LAG, options=opts, n_transient=2000, n_average=10000, **common)
-        first = opts.replace(smoothing=paper.SMOOTHING, selection=None)
+        first = opts.replace(smoothing=paper.SMOOTHING)
         ens_fp = ensemble_spectrum(x, paper.DIM, paper.LAG, options=first, n_transient=2000, n_average=10000,
                                    **common)
         ens_data = ensemble_spectrum(x, paper.DIM, paper.LAG, options=opts, orbit=SpectrumOrbit.DATA,
                                      n_average=4000, **common)
         print(f"  ensembles of {ens.n_members} networks (centre seeds 0–7, training windows at 0/50/100/150 s), "
               "median (range) in 1/s:")
-        rows = (("free-run selection, free run", ens), ("first pass (λ = 0.01, by validation)", ens_fp),
-                ("free-run selection, along the record", ens_data))
+        rows = (("λ by validation, free run", ens), ("first pass (λ = 0.01), free run", ens_fp),
+                ("λ by validation, along the record", ens_data))
         for label, e in rows:
             st = e.stats("per_second")
             cells = "  ".join(f"{st['median'][i]: .3f} ({st['min'][i]: .3f} … {st['max'][i]: .3f})" for i in range(4))

@@ -30,7 +30,7 @@ def test_cli_rbf_json_plots_and_save(capsys, tmp_path):
     f = _henon_csv(tmp_path / "henon.csv")
     code = main(["rbf", str(f), "--dim", "2", "--lag", "1", "--centres", "60", "--train", "600", "--smoothing", "1e-6",
                  "--free-run", "500", "--rrmse-steps", "30", "--rrmse-starts", "60", "--transient", "200",
-                 "--average", "4000", "--no-refine", "--no-selection", "--data-neighbours", "10", "--json",
+                 "--average", "4000", "--no-refine", "--data-neighbours", "10", "--json",
                  "--plot-dir", str(tmp_path / "figs"),
                  "--save", str(tmp_path / "net.eqx")])
     assert code == 0
@@ -56,7 +56,7 @@ def test_cli_rbf_text_output(capsys, tmp_path):
     f = _henon_csv(tmp_path / "henon.csv", 2000)
     code = main(["rbf", str(f), "--dim", "2", "--lag", "1", "--centres", "40", "--train", "500", "--smoothing", "1e-6",
                  "--free-run", "300", "--rrmse-steps", "25", "--rrmse-starts", "40", "--transient", "100",
-                 "--average", "1000", "--refine-steps", "40", "--selection-steps", "1500", "--data-neighbours", "10"])
+                 "--average", "1000", "--refine-steps", "40", "--selection", "--selection-steps", "1500", "--data-neighbours", "10"])
     assert code == 0
     text = capsys.readouterr().out
     for piece in ("closed form", "refined", "free-run selection", "free run: SUCCESS", "RRMSE reaches 0.5",

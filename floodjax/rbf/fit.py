@@ -47,18 +47,26 @@ with p = 2: σ_j the root-mean-square distance from centre j to its two nearest 
 10^−6 … 10^−2, the paper's 0.01 included; one value: λ fixed), and its one-step error on
 the held-out validation block is measured for every pair.
 
-**Which network is used** (:class:`~floodjax.rbf.FreeRunSelection`, the default): among
-the grid's closed forms whose validation error is within a factor `tolerance` (2) of the
-best, the one whose free run from the last training state is bounded and reproduces the
-distribution of the data's delay vectors best (the smallest
-:func:`~floodjax.rbf.attractor_mismatch`) is refined; the refinement's checkpoints are
-run freely the same way, and the network used is the closed form or the checkpoint with
-the smallest mismatch (early stopping on a free-run criterion). Without a selection
-(``selection=None``, the paper's and the first pass's rule) the pair with the smallest
-validation error is refined and the network used is the fit with the smaller validation
-error. Why: networks equally good one step ahead can differ in their long-run dynamics,
-and on the flooded ship's record most of the best-by-validation ones settle on a
-periodic orbit (docs/rbf.md, "Robustness of the free run").
+**Why λ is on a grid (the free-run robustness of the first pass).** With the paper's
+λ = 0.01 fixed (in floodjax's normalisation: the sum of squared errors of the
+standardised series) the closed form over-smooths the synthetic tank record: its
+validation error is 1.4e-3 where λ ≤ 1e-4 gives 0.9e-3, and its free run falls onto a
+periodic orbit or torus (λ1 ≈ 0) in 6 of 8 fits; the refinement partly compensated by
+narrowing the Gaussians (B × 1.6–3.4) but left half the free runs non-chaotic (8 of 16
+fits with λ1 ≥ 0.1 1/s, against 0.19 1/s for the tangent flow). With λ chosen by
+validation 12 of 16 refined fits are chaotic (docs/rbf.md, "Robustness of the free run").
+
+**Which network is used.** By default (``selection=None``) the pair (B, λ) with the
+smallest validation error is refined and the network used is whichever of the closed form
+and the refined fit has the smaller validation error. With a
+:class:`~floodjax.rbf.FreeRunSelection` (opt-in): among the grid's closed forms whose
+validation error is within a factor `tolerance` (2) of the best, the one whose free run
+from the last training state is bounded and reproduces the distribution of the data's
+delay vectors best (the smallest :func:`~floodjax.rbf.attractor_mismatch`) is refined;
+the refinement's checkpoints are run freely the same way, and the network used is the
+closed form or the checkpoint with the smallest mismatch (early stopping on a free-run
+statistic). Measured on the tank record it did not raise the chaotic fraction beyond what
+the λ grid gives (11 of 16 refined fits; 7 of 8 closed forms), at 2–3 times the cost.
 
 **Refinement** (:class:`RefineOptions`). Starting from the closed form, optax's Adam
 refines the centres, the width(s) (log B, so B stays positive; optionally one per
@@ -254,9 +262,9 @@ class FitOptions(eqx.Module):
       the record.
     - `seed`: seed of the centre selection.
     - `refine`: :class:`RefineOptions`, or ``None`` for the closed form only.
-    - `selection`: :class:`~floodjax.rbf.FreeRunSelection` (the default: the network
-      used is chosen by its free run), or ``None`` (by the one-step validation error
-      alone).
+    - `selection`: ``None`` (the default: the network used is chosen by its one-step
+      validation error), or a :class:`~floodjax.rbf.FreeRunSelection` (by its free run
+      among the near-best by validation; see the module docstring).
     """
 
     n_centres: int = 200
@@ -271,7 +279,7 @@ class FitOptions(eqx.Module):
     stride: int = 1
     seed: int = 0
     refine: Optional[RefineOptions] = RefineOptions()
-    selection: Optional[FreeRunSelection] = FreeRunSelection()
+    selection: Optional[FreeRunSelection] = None
 
     def __check_init__(self):
         _pos_int("n_centres", self.n_centres)
@@ -746,7 +754,7 @@ def fit_rbf(
       or an array (N,), uniformly sampled.
     - `dim` n, `lag` τ (samples): the delay embedding (the paper: n = 4, τ = 7).
     - `options`: :class:`FitOptions` (defaults: the paper's 200 bases and 1000 training
-      points; λ and B on a grid by validation, refinement, free-run selection;
+      points; λ and B on a grid by validation, refinement; no free-run selection;
       ``FitOptions.paper()``: the paper's method exactly).
     - `sampling_interval` Δt [s] (default: the Series' `dt`; ``None`` for an array:
       exponents per sample only) and `units` (default: the Series' units), kept on the

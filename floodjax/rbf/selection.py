@@ -3,14 +3,16 @@ free run and the data, and the options of that choice in :func:`floodjax.rbf.fit
 
 **Why.** A network fitted to one-step predictions can reproduce every one-step transition
 of the record to 0.1 % and still, run freely, settle on an attractor that is not the
-data's. On the synthetic tank record of the flooded ship (the default of
-:func:`floodjax.timeseries.synthetic_tank_record`: Ω = 3.5, A0 = 1.0, A1 = 0.7, 4000
-samples) most networks with the paper's settings and the smallest one-step validation
-error fall onto a periodic orbit of smaller amplitude that never reaches the negative
-heel, the orbit the true system has at A1 ≈ 0.6 (docs/rbf.md, "Robustness of the free
-run"): the one-step error does not see the difference, the free run does. floodjax
-therefore chooses, among networks that predict one step ahead almost equally well, the
-one whose free run reproduces the distribution of the data's delay vectors.
+data's (a periodic orbit or a torus instead of the chaotic attractor): the one-step error
+does not see the difference, the free run does. The selection (opt-in,
+``FitOptions(selection=FreeRunSelection())``) chooses, among networks that predict one
+step ahead almost equally well, the one whose free run reproduces the distribution of the
+data's delay vectors. On the synthetic tank record (floodjax.rbf.ship_record, 16 fits)
+it did not beat choosing λ by validation alone (11 against 12 of 16 refined fits with
+λ1 ≥ 0.1 1/s; 7 of 8 closed forms): the distribution of delay vectors over 11000
+iterations does not always tell a long chaotic transient or an intermittent orbit from
+the attractor. It is kept as an option and a diagnostic (docs/rbf.md, "Robustness of the
+free run").
 
 **The mismatch** (:func:`attractor_mismatch`): a trimmed *sliced Wasserstein-1 distance*
 (Rabin, Peyré, Delon & Bernot 2012; Bonneel, Rabin, Peyré & Pfister 2015) between the
@@ -19,8 +21,8 @@ units (the training series' mean and standard deviation): both point sets are pr
 on P directions — the n coordinate axes and `n_directions` random unit vectors drawn
 from a fixed seed — and for each projection the 1 %, 2 %, …, 99 % quantiles are compared;
 the mismatch is the mean absolute difference of the quantiles over levels and
-directions. 0 for the same distribution; for the tank record, a network whose free run
-follows the data's chaotic attractor measures 0.03–0.07, the periodic orbit above 0.2.
+directions. 0 for the same distribution; on the tank record the chosen networks measured
+0.014–0.036 and refinement checkpoints on a periodic orbit up to 0.24.
 Quantiles from 1 % to 99 % (not 0–100 %) keep one excursion from dominating.
 
 **Bounded.** A free run counts as bounded when every value of it (transient included)

@@ -46,11 +46,11 @@ def register(sub):
     m.add_argument("--paper", action="store_true",
                    help="the paper's method exactly: λ = 0.01, closed form only, B by validation, no free-run "
                    "selection (other model options still apply)")
-    m.add_argument("--no-selection", action="store_true",
-                   help="choose the network by its one-step validation error alone (default: among the near-best "
-                   "by validation, the one whose free run matches the data's attractor; docs/rbf.md)")
+    m.add_argument("--selection", action="store_true",
+                   help="choose the network by its free run: among the near-best by one-step validation, the one "
+                   "whose free run matches the data's attractor (default: by validation alone; docs/rbf.md)")
     m.add_argument("--selection-steps", type=int, default=11000,
-                   help="free-run iterations per candidate of the selection (default 11000)")
+                   help="free-run iterations per candidate of --selection (default 11000)")
     m.add_argument("--centre-rule", choices=["kmeans", "subsample"], default="kmeans",
                    help="centre selection (default kmeans)")
     m.add_argument("--width", type=float, default=None, help="fixed width B (standardised units) instead of "
@@ -184,7 +184,7 @@ def run(args) -> int:
     else:
         if args.selection_steps < 2:
             raise CLIError("--selection-steps must be >= 2")
-        sel = None if args.no_selection else FreeRunSelection(n_steps=args.selection_steps,
+        sel = None if not args.selection else FreeRunSelection(n_steps=args.selection_steps,
                                                               n_transient=min(1000, args.selection_steps // 4))
         opts = FitOptions(refine=refine, selection=sel, **common)
     progress(f"fitting {args.centres} Gaussian bases to {args.train} delay vectors (n = {args.dim}, τ = {args.lag}) ...",
