@@ -67,7 +67,7 @@ from floodjax.rbf import (  # noqa: E402
     solve_weights,
 )
 from floodjax.rbf.fit import _prepare  # noqa: E402
-from floodjax.timeseries import delay_embed  # noqa: E402
+from floodjax.timeseries import data_lyapunov_spectrum, delay_embed  # noqa: E402
 
 DIM, LAG, H, M, N_TRAIN, STRIDE, LAM = 4, 7, 1, 200, 1000, 3, 0.01
 
@@ -225,22 +225,28 @@ def main():
           f"(per iteration {per_it * 1e3:.2f} ms)")
     print(f"  ratio scipy/floodjax, free run + spectrum: {(b9 * 3000 / n_fr + est) / (b7 + b8):.0f}x")
 
-    print("\n4. the whole Figs 5–7 pipeline, warm (fit + refinement + free run + RRMSE with baseline + spectrum)")
+    print("\n4. the whole Figs 5–7 pipeline, warm, floodjax's default fit (λ on the 5-value grid × 11 widths by "
+          "validation, refinement) + free run + RRMSE with baseline + spectrum + the data spectrum (Sano–Sawada) of "
+          "the comparison")
+    popts = FitOptions(n_centres=M, n_train=N_TRAIN, stride=STRIDE, horizon=H)
 
     def pipeline():
-        fit = fit_rbf(x, DIM, LAG, options=ropts, sampling_interval=dt)
+        fit = fit_rbf(x, DIM, LAG, options=popts, sampling_interval=dt)
         run = free_run(fit.network, fit.last_state, 3000)
         c = rrmse_curve(fit.network, x, max_steps=400, n_starts=400, first=fit.first_unseen)
         ll = LocalLinearPredictor.from_series(x, DIM, LAG, horizon=H, rows=fit.train_rows, stride=STRIDE)
         cb = rrmse_curve(ll, x, max_steps=400, n_starts=400, first=fit.first_unseen, sampling_interval=dt)
         sp = model_spectrum(fit.network, fit.last_state, n_transient=2000, n_average=20000)
-        return fit, run, c, cb, sp
+        ds = data_lyapunov_spectrum(rec, dim=DIM, lag=LAG, neighbours=35)
+        return fit, run, c, cb, sp, ds
 
     pipeline()
     parts = {}
+    cpu = []
     for _ in range(R):
+        c0 = time.process_time()
         t = time.perf_counter()
-        fit = fit_rbf(x, DIM, LAG, options=ropts, sampling_interval=dt)
+        fit = fit_rbf(x, DIM, LAG, options=popts, sampling_interval=dt)
         parts.setdefault("fit", []).append(time.perf_counter() - t)
         t = time.perf_counter()
         free_run(fit.network, fit.last_state, 3000)
@@ -255,10 +261,15 @@ def main():
         t = time.perf_counter()
         model_spectrum(fit.network, fit.last_state, n_transient=2000, n_average=20000)
         parts.setdefault("spectrum", []).append(time.perf_counter() - t)
+        t = time.perf_counter()
+        data_lyapunov_spectrum(rec, dim=DIM, lag=LAG, neighbours=35)
+        parts.setdefault("data spectrum", []).append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c0)
     total = [sum(v[i] for v in parts.values()) for i in range(R)]
     for k, v in parts.items():
         print(f"  {k:22s} {_fmt(min(v), max(v))}")
-    print(f"  total                  {_fmt(min(total), max(total))}   (target < 10 s)")
+    print(f"  total                  {_fmt(min(total), max(total))}   (target < 10 s); CPU time "
+          f"{min(cpu):.2f}–{max(cpu):.2f} s")
 
 
 if __name__ == "__main__":
