@@ -225,8 +225,10 @@ def test_refinement_improves_badly_placed_centres():
     assert fit.network is fit.refined.network and fit.used is fit.refined
     hist = fit.refine_history
     assert hist.shape[1] == 3 and np.all(np.diff(hist[:, 0]) > 0)
+    with pytest.warns(DeprecationWarning, match="grid_validation"):
+        assert len(fit.width_validation) == len(fit.width_factors)
     d = fit.to_dict()
-    assert d["used"]["stage"] == "refined" and d["closed_form"]["validation_rrmse"] > d["refined"]["validation_rrmse"]
+    assert d["used"] == "refined" and d["used_fit"]["step"] > 0 and d["closed_form"]["validation_rrmse"] > d["refined"]["validation_rrmse"]
 
 
 def test_per_centre_widths_start_from_the_shared_width():

@@ -425,6 +425,15 @@ class RBFFit:
         return self.network.map
 
     @property
+    def width_validation(self) -> tuple:
+        """Deprecated (use `grid_validation`): the validation errors over the widths at the
+        λ of the closed form used."""
+        warnings.warn("RBFFit.width_validation is deprecated: use grid_validation (n_smoothing, n_widths) with "
+                      "smoothing_grid and width_factors", DeprecationWarning, stacklevel=2)
+        il = int(np.argmin(np.abs(np.asarray(self.smoothing_grid) - self.closed_form.smoothing)))
+        return tuple(float(e) for e in np.asarray(self.grid_validation)[il])
+
+    @property
     def ok(self) -> bool:
         return int(self.status) == Status.SUCCESS
 
@@ -443,7 +452,8 @@ class RBFFit:
                      "validation_rrmse": np.asarray(self.grid_validation).tolist()},
             "closed_form": self.closed_form.to_dict(),
             "refined": None if self.refined is None else self.refined.to_dict(),
-            "used": self.used.to_dict(),
+            "used": self.used.stage.value,
+            "used_fit": self.used.to_dict(),
             "selection": None if self.selection is None else self.selection.summary(),
             "refine_steps": self.refine_steps,
             "refine_stopped_early": self.refine_stopped_early,
