@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import floodjax as fj
-from floodjax.io import FileFormatError
+from floodjax.io import FileFormatError, to_jsonable
 from floodjax.rbf import (
     CentreRule,
     FitOptions,
@@ -386,7 +386,13 @@ def test_compare_spectra_henon_model_and_data_against_sprott(henon):
     assert np.allclose(c.per_second()["data"], ps["data"])
     s = c.summary()
     assert s["per_sample"]["paper_model"][0] == 0.0123 and s["kaplan_yorke"]["paper_data"] == 2.20
-    json.dumps(fj.io.to_jsonable(s))
+    json.dumps(to_jsonable(s))
+    with pytest.raises(ValueError, match="neighbours"):
+        compare_spectra(fit, x, neighbours=1, dt=1.0)
+    with pytest.raises(ValueError, match="flow_model and flow_params"):
+        compare_spectra(fit, x, flow_model=fj.FloodedShip(), dt=1.0)
+    with pytest.raises(TypeError, match="RBFFit"):
+        compare_spectra(fit.network, x, dt=1.0)
 
 
 def test_embedded_flow_reference_inserts_the_phase_exponent():

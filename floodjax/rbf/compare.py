@@ -151,8 +151,9 @@ def compare_spectra(
 
     **Returns** a :class:`SpectrumComparison`.
 
-    **Raises** ``TypeError`` for a `fit` that is not an RBFFit; ``ValueError`` without a
-    sampling interval, or for `flow_model` without `flow_params` (or the reverse).
+    **Raises** (before any computation) ``TypeError`` for a `fit` that is not an RBFFit or
+    a bad `orbit`; ``ValueError`` without a sampling interval, for `neighbours` < n, or for
+    `flow_model` without `flow_params` (or the reverse).
     """
     from ..lyapunov import LyapunovOptions, lyapunov_spectrum
 
@@ -167,6 +168,10 @@ def compare_spectra(
             raise ValueError("dt is required for an array record without a sampling interval on the network")
         series = Series(values=np.asarray(record, dtype=np.float64), dt=float(step), name="record")
     dt_ = series.dt if dt is None else float(dt)
+    if isinstance(neighbours, bool) or not isinstance(neighbours, (int, np.integer)) or neighbours < net.dim:
+        raise ValueError(f"neighbours must be an integer >= dim = {net.dim} (a local n×n map), got {neighbours!r}")
+    if not isinstance(orbit, SpectrumOrbit):
+        raise TypeError(f"orbit must be a SpectrumOrbit, got {orbit!r}")
     if (flow_model is None) != (flow_params is None):
         raise ValueError("give flow_model and flow_params together (or neither: read from the record's provenance)")
     if model is None:
