@@ -445,3 +445,20 @@ def test_free_run_selection_reports_its_candidates(henon):
     assert rep.validation_rrmse[i] <= sel.tolerance * np.min(fit.grid_validation) * (1 + 1e-12)
     assert fit.used.mismatch == pytest.approx(rep.mismatch[i]) and fit.used.validation_rrmse < 0.01
     assert fit.to_dict()["selection"]["candidates"] == rep.n_candidates
+
+
+def test_ensemble_spectrum_of_a_series_along_the_data():
+    """ensemble_spectrum over two centre draws of the Hénon x-series given as a
+    floodjax.timeseries.Series (its dt is used): along the record every member has
+    λ1, λ2 within 10 % of Sprott's 0.4192, −1.6232 (as the single-network test), and
+    the members' seeds and validation errors are reported."""
+    from floodjax.rbf import ensemble_spectrum
+    from floodjax.timeseries import Series
+
+    rec = Series(values=henon_x(4000), dt=1.0, name="henon x")
+    e = ensemble_spectrum(rec, 2, 1, options=FitOptions(n_centres=60, n_train=800, smoothing=1e-6, refine=None),
+                          seeds=(0, 1), orbit=SpectrumOrbit.DATA, n_average=2000)
+    assert e.n_members == 2 and e.seeds.tolist() == [0, 1] and np.all(e.validation_rrmse < 0.01)
+    assert np.allclose(e.per_second, e.per_sample)
+    assert np.all(np.abs(e.per_sample[:, 0] / HENON_L1 - 1) < 0.10)
+    assert np.all(np.abs(e.per_sample[:, 1] / HENON_L2 - 1) < 0.10)

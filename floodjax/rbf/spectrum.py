@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-from typing import Optional, Sequence
+from typing import Optional, Sequence, Union
 
 import equinox as eqx
 import jax
@@ -54,6 +54,7 @@ from jaxtyping import ArrayLike, Float
 from ..lyapunov import LyapunovSpectrum, kaplan_yorke_dimension
 from ..lyapunov.qr import accumulate_jacobians
 from ..status import FloodjaxError, Status, status_name
+from ..timeseries import Series
 from .network import DelayMap, RBFNetwork
 
 __all__ = ["EnsembleSpectrum", "ModelSpectrum", "SpectrumOrbit", "ensemble_spectrum", "model_spectrum"]
@@ -379,7 +380,7 @@ class EnsembleSpectrum:
 
 
 def ensemble_spectrum(
-    x: Float[ArrayLike, " N"],
+    x: Union[Series, Float[ArrayLike, " N"]],
     dim: int,
     lag: int,
     *,
@@ -400,7 +401,8 @@ def ensemble_spectrum(
     from its last training state (``orbit=FREE_RUN``), or along the record from the first
     sample that member's fit has not seen (``orbit=DATA``).
 
-    **Arguments**: `x`, `dim`, `lag`, `options` (:class:`~floodjax.rbf.FitOptions`),
+    **Arguments**: `x` (an array or a :class:`floodjax.timeseries.Series`, whose `dt` and
+    `units` are then the defaults), `dim`, `lag`, `options` (:class:`~floodjax.rbf.FitOptions`),
     `seeds`, `starts` (the same length), `sampling_interval`, `units`, `orbit`, and the
     spectrum settings of :func:`model_spectrum`.
 
@@ -408,6 +410,10 @@ def ensemble_spectrum(
     """
     from .fit import FitOptions, fit_rbf
 
+    if isinstance(x, Series):
+        sampling_interval = x.dt if sampling_interval is None else sampling_interval
+        units = units or x.units
+        x = x.values
     options = FitOptions() if options is None else options
     seeds = [int(s) for s in seeds]
     if not seeds:
