@@ -209,13 +209,15 @@ def _fig12ab(ctx: JobContext) -> JobOutput:
     lam1 = np.asarray(lyap.exponents[0, :, 0])
     phi = np.asarray(sweep.component("phi", degrees=True))  # (sweeps, values, samples) [deg]
     period1_up = np.ptp(phi[0], axis=1) < 0.05
-    jumps = np.abs(np.diff(phi[0, :, 0]))
-    big = np.flatnonzero(period1_up[:-1] & period1_up[1:] & (jumps > 1.0))
+    near1 = np.ptp(phi[0], axis=1) < 0.5  # period 1 up to a slow transient
+    jumps = np.abs(np.diff(np.median(phi[0], axis=1)))
+    big = np.flatnonzero(near1[:-1] & near1[1:] & (jumps > 1.0) & (values[1:] < 0.3))
     tol = max(TWO_DIGITS, step)
     rows = [
         Comparison("jump of the period-1 response on the increasing sweep (upper G¹)", 0.14,
                    None if big.size == 0 else float(values[big[0] + 1]), "s⁻²", tolerance=tol,
-                   note=f"first jump > 1° between neighbouring A1 (grid step {step:.3f})"),
+                   note=f"first jump > 1° of the stroboscopic median between neighbouring A1 < 0.3, both (nearly) "
+                   f"period 1 (grid step {step:.3f})"),
     ]
     lost = np.flatnonzero(~period1_up & (values > 0.2))
     rows.append(Comparison("end of the period-1 response on the increasing sweep (H¹)", 0.37,
@@ -308,9 +310,11 @@ def _fig10(ctx: JobContext) -> JobOutput:
     two = [c for c in bset.curves if c.solution_period == 2]
     inside = [c.label for c in two if np.any((c.values[:, 1] >= 4.0) & (c.values[:, 1] <= 5.0) &
                                              (c.values[:, 0] >= 0.05) & (c.values[:, 0] <= 0.4))]
+    computed = ctx.sizes["max_period"] >= 2
     rows.append(Comparison("period-2 curves (G², I², H²) through (Ω, A1) = (4.0–5.0, 0.05–0.4)", "G², I², H²",
-                           (", ".join(sorted(set(inside))) or "none") if ctx.sizes["max_period"] >= 2 else None,
-                           agrees=bool(inside), note="curves of the period-2 solutions with points in that window"))
+                           (", ".join(sorted(set(inside))) or "none") if computed else "not computed (quick: period 1)",
+                           agrees=bool(inside) if computed else None,
+                           note="curves of the period-2 solutions with points in that window"))
     fig, (a1, a2) = figure_panels(2, panel_size=(7.0, 5.4))
     plot_bifurcation_set(bset, ax=a1, title=f"Fig. 10a: A0 = 0 ({ctx.preset})")
     plot_bifurcation_set(bset, ax=a2, title="Fig. 10b: enlarged near Ω = 5", legend=False)
@@ -414,8 +418,9 @@ def _fig14(ctx: JobContext) -> JobOutput:
         computed = ctx.sizes["max_period"] >= N
         pts = per.get(N, [])
         rows.append(Comparison(f"codimension-two points on period-{N} curves", "present ('a', 'b', 'c')",
-                               (f"{len(pts)}: " + "; ".join(pts[:3]) if pts else "none") if computed else None,
-                               agrees=bool(pts), note=f"curves of periods {periods}"))
+                               (f"{len(pts)}: " + "; ".join(pts[:3]) if pts else "none") if computed else
+                               f"not computed (periods ≤ {ctx.sizes['max_period']} in this mode)",
+                               agrees=bool(pts) if computed else None, note=f"curves of periods {periods}"))
     fig, (ax,) = figure_panels(1, panel_size=(8.0, 5.6))
     plot_bifurcation_set(bset, ax=ax, title=f"Fig. 14: period-2, 4, 8 curves at A0 = 0 ({ctx.preset})")
     notes.append(f"{len(curves)} curves; failures: {len(bset.failures)}")
@@ -447,7 +452,7 @@ JOBS = (
     FigureJob("fig12ab", "Fig. 12a, b: one-parameter diagram and Lyapunov exponents", "Stroboscopic roll angles and "
               "Lyapunov exponents as A1 goes 0 → 0.8 and back at Ω = 3.5, A0 = 1.0: bifurcations at A1 = 0.14 and 0.37, "
               "chaos for A1 > 0.37.", _fig12ab, _fig12c_parameters,
-              quick={"n_values": 17, "n_transient": 20, "n_average": 30},
+              quick={"n_values": 17, "n_transient": 80, "n_average": 30},
               full={"n_values": 161, "n_transient": 150, "n_average": 500}, estimate_s=(45, 400)),
     FigureJob("fig12c", "Fig. 12c: the period-1 branch", "The roll angle of the period-1 fixed point against A1 at "
               "Ω = 3.5, A0 = 1.0: folds G¹ at A1 = 0.03 and 0.14 (hysteresis), Neimark–Sacker H¹ at 0.37.", _fig12c,

@@ -86,7 +86,8 @@ class Reproduction:
 
     @property
     def skipped(self) -> list[str]:
-        return [r["id"] for r in self.records if not r.get("ran")]
+        """Jobs selected in this run whose inputs were unchanged (reused)."""
+        return [r["id"] for r in self.records if r.get("selected") and not r.get("ran")]
 
     @property
     def failed(self) -> list[str]:
@@ -100,7 +101,7 @@ class Reproduction:
             "ran": self.ran, "skipped": self.skipped, "failed": self.failed,
             "verdicts": verdict_counts(self.records),
             "index_md": str(self.index_md), "index_html": str(self.index_html),
-            "jobs": [{k: r.get(k) for k in ("id", "title", "status", "ran", "wall_s", "input_hash", "synthetic",
+            "jobs": [{k: r.get(k) for k in ("id", "title", "status", "ran", "selected", "wall_s", "input_hash", "synthetic",
                                             "comparisons", "error")} for r in self.records],
         }
 
@@ -246,11 +247,11 @@ def reproduce(
         digest = input_hash(job, preset=preset, quick=quick)
         rec = None if force else _reusable(folder, digest)
         if rec is not None:
-            rec = dict(rec, ran=False)
+            rec = dict(rec, ran=False, selected=True)
             bar.line(i + 1, f"{job.id}: unchanged, reused ({rec['wall_s']:.1f} s when computed)")
         else:
             bar.line(i, f"{job.id}: running ({job.title})")
-            rec = dict(_run_one(job, folder, preset=preset, quick=quick, digest=digest), ran=True)
+            rec = dict(_run_one(job, folder, preset=preset, quick=quick, digest=digest), ran=True, selected=True)
             bar.finished(job, rec["wall_s"], True)
             state = "done" if rec["status"] == "ok" else f"FAILED ({rec['error']})"
             bar.line(i + 1, f"{job.id}: {state} in {rec['wall_s']:.1f} s")
@@ -265,7 +266,7 @@ def reproduce(
             continue
         rec = _reusable(out / jid, input_hash(job, preset=preset, quick=quick))
         if rec is not None:
-            records[jid] = dict(rec, ran=False)
+            records[jid] = dict(rec, ran=False, selected=False)
     ordered = tuple(records[k] for k in catalogue if k in records)
     wall = time.perf_counter() - t0
     md, html = write_report(out, ordered, preset=preset, quick=quick, wall_s=wall)

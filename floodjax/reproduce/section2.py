@@ -260,7 +260,7 @@ JOBS = (
               full={"n_samples": 12000, "refine_steps": 300}, estimate_s=(40, 150), **_RBF),
     FigureJob("fig6", "Fig. 6: prediction error", "The relative RMS error of the network's prediction against the "
               "horizon: useful for about 200 steps, then unpredictable (chaos).", _fig6,
-              quick={"n_samples": 5000, "refine_steps": 60, "max_steps": 100, "n_starts": 50},
+              quick={"n_samples": 5000, "refine_steps": 60, "max_steps": 300, "n_starts": 50},
               full={"n_samples": 12000, "refine_steps": 300, "max_steps": 400, "n_starts": 400},
               estimate_s=(15, 120), **_RBF),
     FigureJob("fig7", "Fig. 7: Lyapunov spectrum of the RBF network", "The spectrum of the fitted network from its "

@@ -33,6 +33,8 @@ def register(sub):
                    help="flooded-ship coefficients (default calibrated; see docs/coefficients.md)")
     p.add_argument("--force", action="store_true", help="recompute even the jobs whose inputs are unchanged")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("--no-compilation-cache", action="store_true",
+                   help="do not use JAX's persistent compilation cache ($FLOODJAX_CACHE_DIR or ~/.cache/floodjax/xla)")
     add_json_argument(p)
     p.set_defaults(func=run)
 
@@ -42,6 +44,10 @@ def run(args) -> int:
 
     from ...reproduce import reproduce
 
+    if not args.no_compilation_cache:
+        from ...continuation import enable_compilation_cache
+
+        enable_compilation_cache()
     if args.only is not None and not args.only.strip(",").strip():
         raise CLIError("--only: give at least one figure id")
     res = reproduce(args.out, quick=args.quick, only=args.only, preset=args.preset, force=args.force,
