@@ -208,21 +208,20 @@ def _fig12ab(ctx: JobContext) -> JobOutput:
                                                                  n_average=ctx.sizes["n_average"]))
     lam1 = np.asarray(lyap.exponents[0, :, 0])
     phi = np.asarray(sweep.component("phi", degrees=True))  # (sweeps, values, samples) [deg]
-    period1_up = np.ptp(phi[0], axis=1) < 0.05
-    near1 = np.ptp(phi[0], axis=1) < 0.5  # period 1 up to a slow transient
-    jumps = np.abs(np.diff(np.median(phi[0], axis=1)))
-    big = np.flatnonzero(near1[:-1] & near1[1:] & (jumps > 1.0) & (values[1:] < 0.3))
+    med = np.median(phi[0], axis=1)
+    big = np.flatnonzero((np.abs(np.diff(med)) > 3.0) & (values[1:] < 0.3))
     tol = max(TWO_DIGITS, step)
     rows = [
         Comparison("jump of the period-1 response on the increasing sweep (upper G¹)", 0.14,
                    None if big.size == 0 else float(values[big[0] + 1]), "s⁻²", tolerance=tol,
-                   note=f"first jump > 1° of the stroboscopic median between neighbouring A1 < 0.3, both (nearly) "
-                   f"period 1 (grid step {step:.3f})"),
+                   note=f"first A1 < 0.3 where the stroboscopic median jumps by more than 3° from the previous value "
+                   f"(grid step {step:.3f}: the fold lies in the step before)"),
     ]
-    lost = np.flatnonzero(~period1_up & (values > 0.2))
-    rows.append(Comparison("end of the period-1 response on the increasing sweep (H¹)", 0.37,
+    lost = np.flatnonzero((lam1 >= -0.003) & (values > 0.2))
+    rows.append(Comparison("loss of the attracting period-1 response on the increasing sweep (H¹)", 0.37,
                            None if lost.size == 0 else float(values[lost[0]]), "s⁻²", tolerance=tol,
-                           note="first A1 > 0.2 whose 31 stroboscopic points spread over more than 0.05°"))
+                           note="first A1 > 0.2 with λ1 ≥ −0.003 1/s (a stable period-1 solution has λ1 < 0; λ1 ≈ 0 on "
+                           "a torus, > 0 in chaos)"))
     chaotic = values[lam1 > 0.01]
     rows.append(Comparison("onset of chaos (λ1 > 0.01 1/s) on the increasing sweep", 0.37,
                            None if chaotic.size == 0 else float(chaotic.min()), "s⁻²", tolerance=tol,

@@ -26,6 +26,9 @@ from .job import Comparison, FigureJob, JobContext, JobOutput
 #: the paper's §2 settings and values (floodjax.rbf.paper is their one home)
 from ..rbf import paper as _paper
 
+#: said by Figs 5–7 (one fit per process, made by the first of them that runs)
+SHARED_FIT_NOTE = ("the RBF network is fitted once per run and shared by Figs 5–7: its cost is in the wall time of "
+                   "the first of them that ran")
 SYNTHETIC_NOTE = ("SYNTHETIC record: the flooded ship (provisional coefficients) at Ω = 3.5, A0 = 1.0, A1 = 0.7; the "
                   "paper's values are of the unpublished tank record")
 
@@ -171,7 +174,7 @@ def _fig5(ctx: JobContext) -> JobOutput:
                    synthetic=True),
         Comparison("one-step validation RRMSE", "not stated", f"{fit.used.validation_rrmse:.3g}", synthetic=True),
     ]
-    return JobOutput(fig, rows, {"free_run": np.asarray(run.values)}, [SYNTHETIC_NOTE])
+    return JobOutput(fig, rows, {"free_run": np.asarray(run.values)}, [SYNTHETIC_NOTE, SHARED_FIT_NOTE])
 
 
 def _fig6(ctx: JobContext) -> JobOutput:
@@ -202,7 +205,7 @@ def _fig6(ctx: JobContext) -> JobOutput:
                            "not reached" if bs["crossing_samples"] is None else f"{bs['crossing_samples']:.0f} steps",
                            synthetic=True))
     return JobOutput(fig, rows, {"rrmse": np.asarray(net.rrmse), "rrmse_local_linear": np.asarray(base.rrmse)},
-                     [SYNTHETIC_NOTE])
+                     [SYNTHETIC_NOTE, SHARED_FIT_NOTE])
 
 
 def _fig7(ctx: JobContext) -> JobOutput:
@@ -231,7 +234,8 @@ def _fig7(ctx: JobContext) -> JobOutput:
     rows.append(Comparison("largest exponent positive (chaotic free run)", "yes", "yes" if spec.per_sample[0] > 0 else "no",
                            agrees=bool(spec.per_sample[0] > 0),
                            note="the paper: 'positive largest Lyapunov exponent similar to that of figure 4'"))
-    return JobOutput(fig, rows, {"per_sample": np.asarray(spec.per_sample), "flow_exponents": lam}, [SYNTHETIC_NOTE])
+    return JobOutput(fig, rows, {"per_sample": np.asarray(spec.per_sample), "flow_exponents": lam},
+                     [SYNTHETIC_NOTE, SHARED_FIT_NOTE])
 
 
 _TS = dict(synthetic=True, parameters=_tank_parameters)
