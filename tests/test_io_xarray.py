@@ -5,17 +5,31 @@ The reference is the floodjax object itself: a conversion must carry every numbe
 knows them; a NetCDF round trip must return the same numbers bit for bit. Skipped where
 xarray is not installed (an optional dependency)."""
 
+import sys
+
 import diffrax
 import numpy as np
 import pytest
 
-xr = pytest.importorskip("xarray")
+import floodjax as fj
+from floodjax.continuation import BifurcationKind, ContinuationOptions, continue_branch, continue_curve, map_system
+from floodjax.io.xarray import to_netcdf, to_xarray
+from floodjax.scan import StroboscopicSpread, parameter_scan
+from floodjax.sweep import SweepDirection, SweepOptions, brute_force_sweep
 
-import floodjax as fj  # noqa: E402
-from floodjax.continuation import BifurcationKind, ContinuationOptions, continue_branch, continue_curve, map_system  # noqa: E402
-from floodjax.io.xarray import to_netcdf, to_xarray  # noqa: E402
-from floodjax.scan import StroboscopicSpread, parameter_scan  # noqa: E402
-from floodjax.sweep import SweepDirection, SweepOptions, brute_force_sweep  # noqa: E402
+try:
+    import xarray as xr
+except ImportError:  # pragma: no cover - the optional dependency is absent
+    xr = None
+needs_xarray = pytest.mark.skipif(xr is None, reason="xarray (optional) is not installed")
+
+
+def test_without_xarray_a_clear_import_error(monkeypatch):
+    """Without xarray the conversion raises ImportError saying how to install it (xarray is
+    imported only when a conversion is asked for)."""
+    monkeypatch.setitem(sys.modules, "xarray", None)
+    with pytest.raises(ImportError, match="pip install xarray"):
+        to_xarray(object())
 
 
 def _engine():
@@ -41,6 +55,7 @@ def henon():
     return br, continue_curve(br, G, "b", bounds={"a": (-3.0, 4.0), "b": (-0.5, 0.8)})
 
 
+@needs_xarray
 def test_branch_dataset_and_netcdf_round_trip(henon, tmp_path):
     """Every array of the branch is in the Dataset unchanged, along `point`; the special
     points along `special` (the fold at a = −0.1225 = −(0.7)²/4 among them, to 1e-8 as the
@@ -61,6 +76,7 @@ def test_branch_dataset_and_netcdf_round_trip(henon, tmp_path):
     np.testing.assert_array_equal(back["residual"].values, br.residuals)
 
 
+@needs_xarray
 def test_curve_dataset(henon):
     """The fold curve's two parameters as variables along `point`, equal to the curve's
     values; its kind and label as attributes."""
@@ -72,6 +88,7 @@ def test_curve_dataset(henon):
     assert ds.attrs["floodjax_kind"] == "bifurcation_curve" and ds.attrs["floodjax_label"] == G.label
 
 
+@needs_xarray
 def test_sweep_and_scan_datasets_with_units(tmp_path):
     """A flooded-ship sweep: dimensions (sweep, A1, sample), angles in rad with units, A1 with
     the parameter's units from its ParamInfo, the status with CF flag names; a grid scan on
@@ -94,6 +111,7 @@ def test_sweep_and_scan_datasets_with_units(tmp_path):
     to_netcdf(sc, tmp_path / "scan.nc", engine=_engine())
 
 
+@needs_xarray
 def test_bad_object():
     """Anything else is a TypeError naming what was expected."""
     with pytest.raises(TypeError, match="ScanResult, SweepResult, Branch or BifurcationCurve"):

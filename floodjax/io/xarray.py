@@ -28,7 +28,7 @@ _ANGLES = ("phi", "theta", "chi")
 def _xr():
     try:
         import xarray
-    except ImportError as e:  # pragma: no cover - exercised where xarray is absent
+    except ImportError as e:
         raise ImportError("this conversion needs xarray (an optional dependency of floodjax): "
                           "pip install xarray (and h5netcdf or netCDF4 to write NetCDF-4 files)") from e
     return xarray
@@ -192,6 +192,7 @@ def to_xarray(obj):
     :class:`~floodjax.continuation.Branch`, :class:`~floodjax.continuation.BifurcationCurve`
     as an ``xarray.Dataset`` (see the functions per type). **Raises** ``TypeError`` for
     another object, ``ImportError`` without xarray."""
+    _xr()  # the optional dependency first: its absence is the clearer message
     from ..continuation import BifurcationCurve, Branch
     from ..scan import ScanResult
     from ..sweep import SweepResult
