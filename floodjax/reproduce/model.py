@@ -29,6 +29,8 @@ PAPER_FIG13_A1 = 0.6
 TWO_DIGITS = 0.01
 HEEL_TOLERANCE = 0.1  # deg: printed to one decimal
 RESONANCE_TOLERANCE = 0.2  # rad/s: "Ω ≃ 1.9" read off a figure
+#: |λ1| below this [1/s] reads as zero (a torus), as in docs/calibration.md
+ZERO_EXPONENT = 1e-3
 
 
 def _heel(params):
@@ -217,11 +219,11 @@ def _fig12ab(ctx: JobContext) -> JobOutput:
                    note=f"first A1 < 0.3 where the stroboscopic median jumps by more than 3° from the previous value "
                    f"(grid step {step:.3f}: the fold lies in the step before)"),
     ]
-    lost = np.flatnonzero((lam1 >= -0.003) & (values > 0.2))
+    lost = np.flatnonzero((lam1 >= -ZERO_EXPONENT) & (values > 0.2))
     rows.append(Comparison("loss of the attracting period-1 response on the increasing sweep (H¹)", 0.37,
                            None if lost.size == 0 else float(values[lost[0]]), "s⁻²", tolerance=tol,
-                           note="first A1 > 0.2 with λ1 ≥ −0.003 1/s (a stable period-1 solution has λ1 < 0; λ1 ≈ 0 on "
-                           "a torus, > 0 in chaos)"))
+                           note=f"first A1 > 0.2 with λ1 ≥ −{ZERO_EXPONENT:g} 1/s (a stable period-1 solution has λ1 < 0; "
+                           "λ1 ≈ 0 on a torus, > 0 in chaos)"))
     chaotic = values[lam1 > 0.01]
     rows.append(Comparison("onset of chaos (λ1 > 0.01 1/s) on the increasing sweep", 0.37,
                            None if chaotic.size == 0 else float(chaotic.min()), "s⁻²", tolerance=tol,

@@ -14,7 +14,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import inspect
-import sys
 import time
 import traceback
 from pathlib import Path
@@ -191,7 +190,7 @@ def reproduce(
     only: Union[str, Sequence[str], None] = None,
     preset: str = "calibrated",
     force: bool = False,
-    progress: Optional[TextIO] = sys.stderr,
+    progress: Optional[TextIO] = None,
     on_job: Optional[Callable[[dict], None]] = None,
     jobs: Optional[Sequence[FigureJob]] = None,
 ) -> Reproduction:
@@ -208,7 +207,8 @@ def reproduce(
     - `preset`: the flooded ship's coefficients, ``"calibrated"`` (default) or
       ``"provisional"``;
     - `force`: recompute even jobs whose inputs are unchanged;
-    - `progress`: a stream for the progress lines (``None``: quiet);
+    - `progress`: a stream for the progress lines, e.g. ``sys.stderr`` (default ``None``:
+      quiet; the command line passes stderr);
     - `on_job`: called with each job's record as it finishes;
     - `jobs`: run these :class:`FigureJob` instead of the registry's (your own figures, or
       a variant of one; `only` then selects among them).

@@ -231,9 +231,11 @@ def _fig7(ctx: JobContext) -> JobOutput:
             for i in range(_paper.DIM)]
     rows.append(Comparison("Lyapunov dimension D_L", _paper.MODEL_DIMENSION, float(spec.kaplan_yorke_dimension), "",
                            synthetic=True))
-    rows.append(Comparison("largest exponent positive (chaotic free run)", "yes", "yes" if spec.per_sample[0] > 0 else "no",
-                           agrees=bool(spec.per_sample[0] > 0),
-                           note="the paper: 'positive largest Lyapunov exponent similar to that of figure 4'"))
+    chaotic = bool(spec.per_sample[0] > 0 and spec.kaplan_yorke_dimension > 2)
+    rows.append(Comparison("chaotic free run (λ1 > 0 beside the zero exponent: D_L > 2)", "yes", "yes" if chaotic else "no",
+                           synthetic=True,
+                           note="the paper: 'the free-run attractor is chaotic, with a positive largest Lyapunov exponent'; "
+                           "a forced flow seen through delays has one exponent ≈ 0, so chaos needs D_L > 2"))
     return JobOutput(fig, rows, {"per_sample": np.asarray(spec.per_sample), "flow_exponents": lam},
                      [SYNTHETIC_NOTE, SHARED_FIT_NOTE])
 
