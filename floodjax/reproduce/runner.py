@@ -1,6 +1,7 @@
 """Run figure jobs, resumably, and write the report.
 
-Each job's inputs — its id, version and code (the source of its ``compute``), the preset,
+Each job's inputs — its id, version and code (the source of the module defining its
+``compute``), the preset,
 the mode and sizes, every parameter value of its parameter sets, and floodjax's version —
 are hashed (SHA-256 of their canonical JSON). A job whose folder holds a complete result
 with the same hash (``result.json`` with status ``ok``, the figure and ``data.npz``) is
@@ -29,11 +30,17 @@ RESULT_VERSION = 1
 
 
 def _code_digest(job: FigureJob) -> str:
+    """The digest of the module that defines the job's ``compute`` (its helpers included)
+    and of the function's name: editing a job's code reruns it. Changes inside floodjax's
+    library count through floodjax's version and the job's `version`."""
+    fn = job.compute
     try:
-        src = inspect.getsource(job.compute)
+        mod = inspect.getmodule(fn)
+        src = inspect.getsource(mod) if mod is not None else inspect.getsource(fn)
     except (OSError, TypeError):  # pragma: no cover - compiled or interactive code
-        src = repr(job.compute)
-    return hashlib.sha256(src.encode("utf-8")).hexdigest()[:16]
+        src = repr(fn)
+    name = fn.__qualname__ if inspect.isfunction(fn) else repr(fn)
+    return hashlib.sha256(f"{name}\n{src}".encode("utf-8")).hexdigest()[:16]
 
 
 def job_inputs(job: FigureJob, *, preset: str, quick: bool) -> dict:
