@@ -43,7 +43,7 @@ from floodjax.calibration import (
     period_doubling_value,
     sensitivities,
 )
-from floodjax.continuation import BifurcationKind, continue_branch, continue_curve, map_system
+from floodjax.continuation import BifurcationKind, continue_branch, map_system
 from floodjax.continuation import extended as ext
 from floodjax.continuation.implicit import implicit_root, locate, locate_codim2, locate_tip, tip_borders
 from floodjax.status import Status

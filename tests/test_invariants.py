@@ -5,7 +5,6 @@ import math
 import diffrax
 import jax
 import jax.numpy as jnp
-import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 

@@ -1,7 +1,6 @@
 """The ``floodjax lyapunov`` and ``floodjax scan`` commands (run in-process)."""
 
 import json
-import math
 
 import numpy as np
 import pytest

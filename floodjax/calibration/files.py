@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from .calibrate import CalibrationOptions, CalibrationResult, Constraint, FreeParameter, calibrate
+from .calibrate import CalibrationOptions, CalibrationResult, FreeParameter, calibrate
 from .targets import BifurcationTarget, CurveTipTarget, EquilibriumTarget, MultiplierTarget
 
 _TARGET_TYPES = {

@@ -174,7 +174,7 @@ def resolve_model_and_params(args):
     if not isinstance(table, dict):
         raise CLIError("--params: [params] must be a table of NAME = VALUE")
     for k, v in table.items():
-        values.update(_one_value(pcls, k, v, names, angles, f"--params [params]"))
+        values.update(_one_value(pcls, k, v, names, angles, "--params [params]"))
     values.update(parse_assignments(pcls, getattr(args, "assignments", [])))
     params = model.default_params()
     if values:

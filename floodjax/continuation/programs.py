@@ -66,7 +66,6 @@ from ..periodic.newton import newton_solve
 from ..poincare import iterate
 from ..status import Status
 from .extended import (
-    K_FOLD,
     K_NS,
     K_PD,
     N_TESTS,

@@ -53,8 +53,6 @@ def _deprecated_ship_roll_record(n_samples: int = 6000, *, sampling_interval: fl
     import math
     import warnings
 
-    from .ship import ship_record
-
     warnings.warn("floodjax.rbf.ship_roll_record is deprecated: use floodjax.timeseries.synthetic_tank_record "
                   "(or floodjax.rbf.ship_record)", DeprecationWarning, stacklevel=2)
     rec = ship_record(n_samples, dt=sampling_interval, A1=A1, transient=transient_periods * 2.0 * math.pi / 3.5)

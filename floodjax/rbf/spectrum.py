@@ -53,7 +53,7 @@ from jaxtyping import ArrayLike, Float
 
 from ..lyapunov import LyapunovSpectrum, kaplan_yorke_dimension
 from ..lyapunov.qr import accumulate_jacobians
-from ..status import FloodjaxError, Status, status_name
+from ..status import FloodjaxError, Status
 from ..timeseries import Series
 from .network import DelayMap, RBFNetwork
 

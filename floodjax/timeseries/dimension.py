@@ -78,7 +78,7 @@ import numpy as np
 from ..status import Status
 from .embedding import theiler_window
 from .neighbours import CountMethod, Norm, distance_histogram
-from .records import Series, as_series, check_length
+from .records import as_series, check_length
 
 __all__ = ["CorrelationSum", "correlation_sum", "local_slopes", "takens_theiler", "TakensTheiler",
            "judd_dimension", "JuddDimension", "JuddPlateau", "JUDD_BIAS_DIMENSION"]
@@ -850,7 +850,7 @@ def _judd_problems(cum, radii, cands, min_pairs, min_bins, L_min=0):
     if not nz.size:
         return None
     L = max(int(nz[0]), int(L_min))  # tail bin: [0, r_L)
-    Bs, rows = [], []
+    Bs = []
     for B in cands:
         if B <= L:
             continue

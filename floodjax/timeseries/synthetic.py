@@ -29,7 +29,6 @@ test of a different (unpublished) box-ship configuration.
 from __future__ import annotations
 
 import math
-from typing import Optional
 
 import numpy as np
 

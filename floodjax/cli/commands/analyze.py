@@ -89,7 +89,6 @@ def _column(spec):
 
 
 def run(args) -> int:
-    import numpy as np
 
     from ...timeseries import (
         cao_embedding, correlation_sum, data_lyapunov_spectrum, divergence_exponent, false_nearest_neighbours,
