@@ -22,7 +22,7 @@ from ..models.base import AbstractFlowModel, AbstractMapModel, AbstractParams
 from ..status import FloodjaxError, Status
 from .quantities import ScanQuantity, make_quantity
 from .result import FORMAT, FORMAT_VERSION, ScanResult, assemble
-from .sharding import agree_on_done, gather, is_writer, make_mesh, put
+from .sharding import agree_on_done, any_process, broadcast_from_writer, check_devices, gather, is_writer, make_mesh, put
 from .store import ChunkLayout, ChunkStore
 
 __all__ = ["parameter_scan"]
@@ -312,20 +312,37 @@ def parameter_scan(
     cfg = _config(model, base, axes, pts, shape, quantity, u0_shared, u0_all, layout, outputs)
     manifest = dict(cfg, fingerprint=_fingerprint(cfg), created=time.strftime("%Y-%m-%dT%H:%M:%S"))
 
+    distributed = check_devices(devices)
+    writer = is_writer() or not distributed
     store = None
     chunks = _Chunks(layout, pts, u0_shared, u0_all, outputs, make_mesh(devices) if len(devices) > 1 else None)
     done, damaged = {}, []
     if path is not None:
-        store = ChunkStore.open(path, manifest, layout, outputs, overwrite=overwrite, writer=is_writer())
-        manifest = store.manifest
-        if resume and not overwrite:
-            done, damaged = store.finished_chunks()
+        # in a distributed scan process 0 alone opens, reads and writes the directory
+        # (it need not be visible to the others) and tells them whether that worked
+        problem = None
+        if writer:
+            try:
+                store = ChunkStore.open(path, manifest, layout, outputs, overwrite=overwrite, writer=True)
+                manifest = store.manifest
+                if resume and not overwrite:
+                    done, damaged = store.finished_chunks()
+            except (ValueError, OSError) as e:  # FileFormatError is a ValueError
+                problem = e
+        if distributed and broadcast_from_writer(np.array(problem is not None, dtype=np.int32)):
+            if problem is not None:
+                raise problem
+            raise RuntimeError(f"parameter_scan: process 0 could not open the scan at {path} (see its error)")
+        if problem is not None:
+            raise problem
     for c, data in done.items():
         chunks.put(c, data)
-    skip = agree_on_done(set(done), layout.n_chunks)
+    skip = agree_on_done(set(done), layout.n_chunks, distributed)
+    if distributed and skip:  # process 0's finished chunks, on every process
+        chunks.results, chunks.status = broadcast_from_writer((chunks.results, chunks.status))
 
     kernel = _Kernel(model, quantity)
-    bar = _Progress(N, progress and is_writer())
+    bar = _Progress(N, progress and writer)
     done_points = sum(layout.bounds(c)[1] - layout.bounds(c)[0] for c in skip)
     t_start = time.perf_counter()
     computed = 0
@@ -342,8 +359,23 @@ def parameter_scan(
         elapsed = time.perf_counter() - t_start
         bar.update(done_points, computed, elapsed)
         if callback is not None:
-            callback({"chunk": c, "n_chunks": layout.n_chunks, "done_points": done_points, "n_points": N,
-                      "elapsed_s": elapsed})
+            info = {"chunk": c, "n_chunks": layout.n_chunks, "done_points": done_points, "n_points": N,
+                    "elapsed_s": elapsed}
+            if not distributed:
+                callback(info)
+                continue
+            # a callback that raises on one process stops every process after this chunk
+            try:
+                callback(info)
+                stop = None
+            except Exception as e:
+                stop = e
+            raised = any_process(stop is not None)
+            if stop is not None:
+                raise stop
+            if raised.any():
+                raise RuntimeError(f"parameter_scan stopped after chunk {c}: the callback raised on process(es) "
+                                   f"{np.nonzero(raised)[0].tolist()}; run the scan again to resume")
     elapsed = time.perf_counter() - t_start
     pps = computed / elapsed if elapsed > 0 and computed else None
     manifest = dict(manifest, timing={"computed_points": computed, "elapsed_s": elapsed, "points_per_s": pps,
