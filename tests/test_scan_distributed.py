@@ -113,3 +113,11 @@ def test_two_process_scan_interrupted_and_resumed_equals_single_process(tmp_path
     single = parameter_scan(fj.FloodedShip(), x=X, y=Y, quantity=Spectrum(OPTS), chunk_size=CHUNK, progress=False)
     for o in outs:
         np.testing.assert_allclose(np.asarray(o["exponents"]), single["exponents"], rtol=0, atol=1e-12)
+
+
+def test_devices_without_this_process_are_refused():
+    """An empty device list (no device of this process) is refused with a ValueError
+    naming `devices`, before anything compiles (it used to fail deep in the chunk
+    layout with an IndexError)."""
+    with pytest.raises(ValueError, match="devices must include a device of this process"):
+        parameter_scan(fj.FloodedShip(), x=X, y=Y, quantity=Spectrum(OPTS), devices=[], progress=False)

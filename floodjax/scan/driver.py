@@ -280,16 +280,21 @@ def parameter_scan(
     - `progress`: a progress bar on stderr; `callback(info)`: called after every chunk
       with a dict (``chunk``, ``n_chunks``, ``done_points``, ``n_points``,
       ``elapsed_s``); an exception raised there stops the scan after that chunk was
-      saved (so a rerun resumes).
+      saved (so a rerun resumes); in a distributed scan an exception on any one
+      process stops every process after that chunk (the others raise a
+      ``RuntimeError`` naming it).
     - `devices`: the devices to shard each chunk over (default: all local devices; pass
-      ``jax.devices()`` after ``jax.distributed.initialize()`` for all hosts).
+      ``jax.devices()`` after ``jax.distributed.initialize()`` for all hosts: every
+      process then runs the same call and gets the whole result, and process 0 alone
+      reads and writes `path`; see docs/lyapunov.md, "Several hosts").
     - `throw`: raise :class:`~floodjax.status.FloodjaxError` after the scan (saved and
       complete) if any point failed, naming how many and the first one.
 
     **Returns** a :class:`~floodjax.scan.ScanResult`.
 
     **Raises** ``ValueError``/``TypeError`` for bad input (unknown parameter names,
-    values out of range, a different scan already at `path`) and
+    values out of range, a different scan already at `path`, `devices` spanning some
+    but not all processes) and
     :class:`~floodjax.io.FileFormatError` (a damaged manifest at `path`, or a scan of
     another format version there), before compiling.
     """
@@ -308,11 +313,11 @@ def parameter_scan(
     u0_shared, u0_all = _initial_states(model, base, u0, N)
     outputs = quantity.outputs(model.n_state)
     devices = list(jax.local_devices() if devices is None else devices)
+    distributed = check_devices(devices)
     layout = _layout(N, chunk_size, devices)
     cfg = _config(model, base, axes, pts, shape, quantity, u0_shared, u0_all, layout, outputs)
     manifest = dict(cfg, fingerprint=_fingerprint(cfg), created=time.strftime("%Y-%m-%dT%H:%M:%S"))
 
-    distributed = check_devices(devices)
     writer = is_writer() or not distributed
     store = None
     chunks = _Chunks(layout, pts, u0_shared, u0_all, outputs, make_mesh(devices) if len(devices) > 1 else None)
