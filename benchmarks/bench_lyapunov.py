@@ -23,7 +23,9 @@ extrapolated (fixed steps: every point costs the same).
 Every spectrum is 700 forcing periods: 200 transient (state only, in every code)
 and 500 averaged. The accuracy of the fixed-step methods is compared first: the
 error of one period of the state and of the tangent map against a 400-step Dopri8
-reference, on points of the chaotic attractor.
+reference, on 32 points of the attractor at A1 = 0.7, Ω = 3.5 (the model's default
+coefficients: the calibrated preset since round 3; the figures before it used the
+provisional one, at which this point is chaotic).
 
 Run from the repository root:
 
@@ -388,12 +390,12 @@ def main():
     N = om_flat.size
     u0 = np.array([fj.static_equilibria(p)[-1].phi, 0.0, 0.0, 0.0])
 
-    # --- accuracy per period on the chaotic attractor (A1 = 0.7)
+    # --- accuracy per period on the attractor at A1 = 0.7
     if not a.only_floodjax:
         pc = p.replace(A1=0.7)
         tr = fj.simulate(model, pc, jnp.asarray(u0), n_periods=300, n_save=301)
         acc = accuracy_report(pc, tr.us[200:232])
-        print("integration error of one forcing period on the chaotic attractor (A1 = 0.7), max over 32 points,")
+        print("integration error of one forcing period on the attractor at A1 = 0.7, Ω = 3.5, max over 32 points,")
         print("against Dopri8 at 400 steps per period:")
         for k, (eu, eJ) in acc.items():
             print(f"  {k:28s} state {eu:.2e}   tangent map {eJ:.2e}")
@@ -473,28 +475,30 @@ def main():
             print(f"    {threads} threads: {wp / M * 1e3:.3f} ms per spectrum wall, {cp / M * 1e3:.3f} ms CPU "
                   f"(CPU/wall {cp / wp:.2f}) -> grid ≈ {wp / M * N:.1f} s")
             nb_rows += [(label, 1, w1 / M, c1 / M), (label, threads, wp / M, cp / M)]
-        # agreement: same scheme, same step sequence -> round-off at periodic points. A
+        # agreement: same scheme, same step sequence -> round-off at periodic points. At a
         # periodic point with a nearly degenerate pair (a focus: complex Floquet
-        # multipliers) has individual finite-time exponents that depend on the basis
-        # orientation inside the rotating plane: there only the pair's sum is robust.
+        # multipliers) the split of the pair's sum between its two finite-time
+        # exponents depends on the basis orientation inside the rotating plane, so there
+        # round-off can move the individual exponents; the sum stays put.
         fj_pts = fj_ex.reshape(-1, 4)[idx]
         for label in (variants[0][0], variants[1][0]):
             nbl = nb_ex[label]
             d = np.abs(nbl - fj_pts).max(axis=1)
             periodic = (fj_pts[:, 0] < -1e-3) & (nbl[:, 0] < -1e-3)
-            distinct = periodic & (np.min(-np.diff(fj_pts, axis=1), axis=1) > 1e-2)
-            pair = periodic & ~distinct
-            dp = d[distinct]
-            verdict = "AGREE" if dp.size and np.all(dp <= 1e-12) else "DIFFER"
-            print(f"  |λ({label}) − λ(floodjax)|, max over the 4 exponents, at the {distinct.sum()} periodic points "
-                  f"(λ1 < −1e-3) with distinct exponents (gaps > 0.01 1/s): max {dp.max():.1e}, median "
-                  f"{np.median(dp):.1e} 1/s, {np.mean(dp <= 1e-12) * 100:.1f} % within 1e-12 -> {verdict}")
-            if pair.any():
-                dsum = np.abs(np.sum(nbl - fj_pts, axis=1))[pair]
-                print(f"    at the {pair.sum()} periodic points with a nearly degenerate pair: exponents differ by up to "
-                      f"{d[pair].max():.1e}, their sum by {dsum.max():.1e} 1/s")
+            dp = d[periodic]
+            within = dp <= 1e-12
+            print(f"  |λ({label}) − λ(floodjax)|, max over the 4 exponents, at the {periodic.sum()} periodic points "
+                  f"(λ1 < −1e-3): {np.mean(within) * 100:.1f} % within 1e-12 (median {np.median(dp):.1e} 1/s)"
+                  + (" -> AGREE" if within.all() else ""))
+            off = np.nonzero(periodic)[0][~within]
+            if off.size:
+                gaps = np.min(-np.diff(fj_pts[off], axis=1), axis=1)
+                dsum = np.abs(np.sum(nbl[off] - fj_pts[off], axis=1))
+                print(f"    the other {off.size}: exponents differ by up to {dp[~within].max():.1e}, their sum by up to "
+                      f"{dsum.max():.1e} 1/s; closest pair of exponents there {np.median(gaps):.1e} 1/s (median), "
+                      f"{np.mean(gaps < 1e-2) * 100:.0f} % of them with a pair closer than 0.01 1/s")
             if (~periodic).any():
-                print(f"    at the {(~periodic).sum()} other points (chaotic or quasi-periodic: round-off grows) "
+                print(f"    at the {(~periodic).sum()} non-periodic points (chaotic or quasi-periodic: round-off grows) "
                       f"median {np.median(d[~periodic]):.1e} 1/s")
         d = np.abs(nb_ex[variants[2][0]] - fj_pts).max(axis=1)
         print(f"  |λ(numba RK4 100/period) − λ(floodjax)|: median {np.median(d):.1e} 1/s, {np.mean(d < 1e-4) * 100:.0f} % "

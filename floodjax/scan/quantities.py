@@ -143,11 +143,11 @@ class Spectrum(ScanQuantity):
 class LargestExponent(ScanQuantity):
     """Only λ1 (one tangent vector instead of n). Measured on the flooded ship
     (benchmarks/bench_lyapunov.py: 64 × 64 and 32 × 32 grids, 200 + 500 periods, Dopri8
-    at 10 steps per period, 2 CPU devices, CPU time per point): 0.58–0.66 of the cost of
-    the full 4-exponent spectrum, i.e. about 1.6× cheaper — not 4×, because the
-    state-only transient (200 of the 700 periods), the state's own stages and the
-    per-period overheads are not reduced. Outputs: ``lambda1`` [1/s], ``convergence``,
-    ``final_state``."""
+    at 10 steps per period, 2 CPU devices): 0.50–0.66 of the cost of the full
+    4-exponent spectrum (0.50 wall and 0.60 CPU time on the 64 × 64 grid, December
+    2026), i.e. 1.5–2× cheaper — not 4×, because the state-only transient (200 of the
+    700 periods), the state's own stages and the per-period overheads are not reduced.
+    Outputs: ``lambda1`` [1/s], ``convergence``, ``final_state``."""
 
     options: SpectrumOptions = LyapunovOptions()
     name: ClassVar[str] = "lambda1"
