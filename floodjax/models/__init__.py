@@ -19,7 +19,7 @@ from .flooded_ship import (
     default_params,
     static_equilibria,
 )
-from .box_ship import BoxShip, BoxShipParams, default_box_params
+from .box_ship import BoxShip, BoxShipLagrangian, BoxShipParams, default_box_params
 from .lagrangian import lagrangian_energy, lagrangian_vector_field, mass_matrix
 from .reference import (
     DelayedLogistic,

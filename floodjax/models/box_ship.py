@@ -1,4 +1,4 @@
-"""The original box-ship model with flooded water, eqs. (3.1)–(3.6) of the paper.
+"""The original box-ship model with flooded water, eqs. (3.1)–(3.8) of the paper.
 
 A box-shaped hull (breadth b_s, draft d_s, freeboard f_r, centre of gravity G_s at height
 KG above the keel, radius of gyration κ, mass M) carries a flooded compartment of breadth
@@ -14,11 +14,22 @@ body-to-space rotation of eq. (3.2),
 
     K = ½ φ̇² + ½ ρ |d x_Gw/dt|²,   x_Gw = R(φ) (ξ_G(χ), η_G(χ)),
     P = −(1 + ρ) σ² y_B(φ) + ρ σ² y_Gw(φ, χ) − φ (A0 + A1 sin(Ωt + ψ)),
-    D = ½ ν_s φ̇² + ½ ν_w χ̇²,
+    D = ½ ν_s φ̇² + ½ ν_w χ̇².
 
-and Lagrange's equations (built by autodiff, :func:`floodjax.models.lagrangian_vector_field`)
-give eqs. (3.5)–(3.6); :meth:`BoxShip.explicit_vector_field` evaluates (3.5)–(3.6) as
-printed, with q1, q2, q3 of eq. (3.4), as an independent check.
+**Two evaluations of the same equations.**
+
+- :class:`BoxShip` (the model used everywhere): eqs. (3.5)–(3.8) written out in closed
+  form (:func:`explicit_field_given_forcing`): the section centroids and their first two
+  derivatives in the angle from the formulas below, q1, q2, q3 of eq. (3.4) and their
+  χ-derivatives from those, M0⁻¹ as the explicit 2×2 inverse. It is branch-free (both
+  section regimes computed, picked by ``jnp.where``) and contains no autodiff, so it
+  costs about as much as the simplified model's field, compiles as quickly, and runs in
+  floodjax's fused Runge–Kutta kernels (``fused_kernels = True``).
+- :class:`BoxShipLagrangian` (the reference): Lagrange's equations built by autodiff of
+  K, P, D above (:func:`floodjax.models.lagrangian_vector_field`), which nests three
+  levels of differentiation at every evaluation. A test checks the two agree to 1e-12 in
+  both section regimes, and ``explicit_vector_field`` (eqs. 3.5–3.6 with the
+  q-derivatives by autodiff) as a third route.
 
 **Geometry.** Both sections (the immersed hull and the water) are a rectangle of fixed area
 cut by a straight line. For a wall-sided box the cut passes through the centre line at the
@@ -34,29 +45,39 @@ the second derivatives jump (the paper states the Jacobian is discontinuous at b
 The hull's deck edge must stay dry: the model is valid for |φ| below the deck-immersion
 angle :meth:`BoxShip.deck_immersion_angle`; outside it (and for |χ| ≥ 80°) the vector field
 returns NaN, so an integration that leaves the valid range ends with a failure status
-instead of silently continuing. The compartment is treated as open above (no ceiling).
+instead of silently continuing (:meth:`BoxShip.explain_failure` says where and why). The
+compartment is treated as open above (no ceiling).
 
 **Default geometry (chosen; the paper does not give its box model's dimensions).** A box of
 model scale 1:35.6 (the scale of the paper's box model): b_s = 0.60 m, d_s = 0.15 m,
 f_r = 0.20 m (full scale 21.4 m × 5.3 m draft), κ = 0.20 m, compartment b_w = 0.50 m,
 h_w = 0.03 m, d_w = 0.05 m, ρ = 0.1, and KG derived so that the flooded box lolls to
 φe = 15.4° in still water (the heel the paper reports at A0 = 0): KG = 0.26473 m
-(fluid GM −0.0035 m upright; GM with the water frozen +0.029 m, so the intact box is upright-stable). These
-numbers make a plausible experiment-scale box with the paper's heel angle; they are not the
-authors' model.
+(fluid GM −0.0035 m upright; GM with the water frozen +0.029 m, so the intact box is
+upright-stable). These numbers make a plausible experiment-scale box with the paper's heel
+angle; they are not the authors' model. With them the water section is already a triangle
+at the loll angle (χ* = 11.3° < 15.4°), and the hull's bilge emerges at φ* = 26.6°.
 """
 
 from __future__ import annotations
 
 import math
-from typing import ClassVar
+from typing import ClassVar, NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jaxtyping import Array, ArrayLike, Float
 
-from .base import AbstractFlowModel, AbstractParams, Bound, ParamInfo, ValidityRange, param_field
-from .flooded_ship import GRAVITY
+from .base import (
+    AbstractFlowModel,
+    AbstractParams,
+    Bound,
+    ParamInfo,
+    ValidityRange,
+    param_field,
+)
+from .flooded_ship import GRAVITY, Equilibrium
 from .lagrangian import lagrangian_vector_field
 
 #: |χ| beyond which the box model refuses to evaluate (tan χ grows without bound) [rad]
@@ -98,22 +119,23 @@ class BoxShipParams(AbstractParams):
         "Omega": Bound(0.0, low_open=True),
     }
     info: ClassVar[dict[str, ParamInfo]] = {
-        "b_s": ParamInfo("m", "breadth of the hull", "chosen"),
-        "d_s": ParamInfo("m", "draft (ship and water together)", "chosen"),
-        "f_r": ParamInfo("m", "freeboard", "chosen"),
-        "KG": ParamInfo("m", "height of the ship's centre of gravity above the keel", "derived", "loll 15.4°"),
-        "kappa": ParamInfo("m", "radius of gyration of the ship in roll", "chosen"),
-        "b_w": ParamInfo("m", "breadth of the flooded compartment", "chosen"),
-        "h_w": ParamInfo("m", "height of the compartment floor above the keel", "chosen"),
-        "d_w": ParamInfo("m", "depth of the flooded water (upright)", "chosen"),
-        "rho": ParamInfo("-", "mass ratio m/M of water to ship", "paper"),
-        "g": ParamInfo("m/s²", "gravitational acceleration", "chosen"),
-        "nu_s": ParamInfo("1/s", "roll damping coefficient", "paper"),
-        "nu_w": ParamInfo("1/s", "water damping coefficient", "paper"),
-        "A0": ParamInfo("1/s²", "constant heel moment", "paper"),
-        "A1": ParamInfo("1/s²", "amplitude of the wave-exciting moment", "paper"),
-        "Omega": ParamInfo("rad/s", "wave frequency", "paper"),
-        "psi": ParamInfo("rad", "phase of the wave-exciting moment", "chosen"),
+        "b_s": ParamInfo("m", "breadth of the hull", "chosen", "0.60 m: a box at the paper's box-model scale 1:35.6"),
+        "d_s": ParamInfo("m", "draft (ship and water together)", "chosen", "0.15 m"),
+        "f_r": ParamInfo("m", "freeboard", "chosen", "0.20 m: deck immersion at 34.2°"),
+        "KG": ParamInfo("m", "height of the ship's centre of gravity above the keel", "derived",
+                        "0.26473 m: the flooded box lolls to the paper's 15.4° at A0 = 0"),
+        "kappa": ParamInfo("m", "radius of gyration of the ship in roll", "chosen", "0.20 m"),
+        "b_w": ParamInfo("m", "breadth of the flooded compartment", "chosen", "0.50 m"),
+        "h_w": ParamInfo("m", "height of the compartment floor above the keel", "chosen", "0.03 m"),
+        "d_w": ParamInfo("m", "depth of the flooded water (upright)", "chosen", "0.05 m"),
+        "rho": ParamInfo("-", "mass ratio m/M of water to ship", "paper", "0.1 (§4a)"),
+        "g": ParamInfo("m/s²", "gravitational acceleration", "chosen", "standard gravity"),
+        "nu_s": ParamInfo("1/s", "roll damping coefficient", "paper", "0.05 (the ν_φ of Figs 10–12)"),
+        "nu_w": ParamInfo("1/s", "water damping coefficient", "paper", "0.05 (the ν_θ of Figs 10–12)"),
+        "A0": ParamInfo("1/s²", "constant heel moment", "paper", "0 (Fig. 10)"),
+        "A1": ParamInfo("1/s²", "amplitude of the wave-exciting moment", "paper", "range 0–1.5 s⁻² (§3a)"),
+        "Omega": ParamInfo("rad/s", "wave frequency", "paper", "3.5 rad/s (Fig. 12)"),
+        "psi": ParamInfo("rad", "phase of the wave-exciting moment", "chosen", "0"),
     }
 
     def _check_consistency(self) -> None:
@@ -132,7 +154,8 @@ class BoxShipParams(AbstractParams):
 
 def default_box_params(**overrides) -> BoxShipParams:
     """The default (chosen) box geometry of the module docstring, ν = 0.05, Ω = 3.5,
-    A0 = 0, A1 = 0; keyword arguments override values by name."""
+    A0 = 0, A1 = 0; keyword arguments override values by name (``ValueError`` for an
+    unknown name)."""
     p = BoxShipParams(
         b_s=0.60,
         d_s=0.15,
@@ -154,30 +177,47 @@ def default_box_params(**overrides) -> BoxShipParams:
     return p.replace(**overrides) if overrides else p
 
 
+# ----------------------------------------------------------------------------- geometry
 def section_centroid(slope, breadth, depth):
     """Centroid (ξ, η) of a b × d rectangle's area b·d below a line of slope ``slope``
     (= tan of the angle) in body coordinates, origin at the centre of the bottom.
 
     Trapezoid (|slope| ≤ 2d/b, the line through (0, d)): ξ = b² t/(12 d),
     η = d/2 + b² t²/(24 d). Triangle (|slope| > 2d/b, at the lower corner on the side the
-    line dips toward... i.e. the +ξ side for slope > 0): legs x = sqrt(2bd/|t|) along the
+    line dips toward, the +ξ side for slope > 0): legs x = sqrt(2bd/|t|) along the
     bottom and z = sqrt(2bd|t|) up the side, centroid (b/2 − x/3, z/3), mirrored for t < 0.
     Continuous at |t| = 2d/b (both give (±b/6, 2d/3)). Traceable and differentiable.
     """
-    t = slope
-    b, d = breadth, depth
+    xi, eta, _, _ = _section(slope, breadth, depth)
+    return xi, eta
+
+
+def _section(t, b, d):
+    """(ξ, η, w, m) of the section below a cut of slope t (see :func:`section_centroid`).
+
+    w = ∂ξ/∂t: the centroid moves along the cut line, (∂ξ/∂t, ∂η/∂t) = w (1, t), as for
+    any cut of constant area; trapezoid w = b²/(12 d), triangle w = k a^(−3/2)/6 with
+    a = |t|, k = sqrt(2 b d). With α the cut angle (t = tan α) the centroid's α-derivative
+    is μ (cos α, sin α) with μ = w sec³α, and m = (dμ/dα)/μ: 3t (trapezoid),
+    1.5 (t − 1/t) (triangle). w is continuous at |t| = t* = 2d/b, m jumps there.
+
+    Branch-free: both regimes evaluated and picked by ``jnp.where``, the triangle's a
+    clamped to ≥ t* so that no inf or NaN enters a derivative of the unused branch.
+    """
     at = jnp.abs(t)
     t_star = 2.0 * d / b
     tri = at > t_star
-    at_safe = jnp.where(tri, at, t_star)
+    a = jnp.where(tri, at, t_star)
+    ts = jnp.where(tri, t, t_star)  # the signed slope of the triangle branch, |ts| ≥ t*
     sgn = jnp.where(t >= 0, 1.0, -1.0)
-    x = jnp.sqrt(2.0 * b * d / at_safe)
-    z = jnp.sqrt(2.0 * b * d * at_safe)
-    xi_tri = sgn * (0.5 * b - x / 3.0)
-    eta_tri = z / 3.0
-    xi_trap = b**2 * t / (12.0 * d)
-    eta_trap = 0.5 * d + b**2 * t**2 / (24.0 * d)
-    return jnp.where(tri, xi_tri, xi_trap), jnp.where(tri, eta_tri, eta_trap)
+    k = jnp.sqrt(2.0 * b * d)
+    r = jnp.sqrt(a)
+    c = b * b / (12.0 * d)
+    xi = jnp.where(tri, sgn * (0.5 * b - k / (3.0 * r)), c * t)
+    eta = jnp.where(tri, k * r / 3.0, 0.5 * d + 0.5 * c * t * t)
+    w = jnp.where(tri, k / (6.0 * a * r), c)
+    m = jnp.where(tri, 1.5 * (ts - 1.0 / ts), 3.0 * t)
+    return xi, eta, w, m
 
 
 def _rot(phi, xi, eta):
@@ -237,7 +277,92 @@ def _dissipation(q, qd, p):
 
 # Lagrange's equations with the forcing value in place of time: lagrangian_vector_field
 # passes its first argument to the potential only, and time enters P through the moment.
-_box_field_given_forcing = lagrangian_vector_field(_kinetic, _potential_given_forcing, _dissipation)
+_lagrangian_field_given_forcing = lagrangian_vector_field(_kinetic, _potential_given_forcing, _dissipation)
+
+
+# ----------------------------------------------------------------------------- closed form
+class _Sections(NamedTuple):
+    """What the closed-form field needs of the two sections at (φ, χ), lengths in κ, body
+    frame, origin G_s: sin/cos of φ and χ; the centre of buoyancy (X_B, E_B); the water
+    centroid (X, E), its rate μ along the surface (∂(ξ_G, η_G)/∂χ = μ (cos χ, sin χ)) and
+    μ' = dμ/dχ."""
+
+    sp: jnp.ndarray
+    cp: jnp.ndarray
+    sc: jnp.ndarray
+    cc: jnp.ndarray
+    XB: jnp.ndarray
+    EB: jnp.ndarray
+    X: jnp.ndarray
+    E: jnp.ndarray
+    mu: jnp.ndarray
+    dmu: jnp.ndarray
+
+
+def _sections(phi, chi, p) -> _Sections:
+    sp, cp = jnp.sin(phi), jnp.cos(phi)
+    sc, cc = jnp.sin(chi), jnp.cos(chi)
+    ik = 1.0 / p.kappa
+    xb, eb, _, _ = _section(sp / cp, p.b_s, p.d_s)
+    xw, ew, w, m = _section(sc / cc, p.b_w, p.d_w)
+    mu = w * ik / (cc * cc * cc)
+    return _Sections(sp, cp, sc, cc, xb * ik, (eb - p.KG) * ik, xw * ik, (p.h_w + ew - p.KG) * ik, mu, mu * m)
+
+
+def _restoring(g: _Sections, p):
+    """r0 of eq. (3.6) = (∂P0/∂φ, ∂P0/∂χ) [s⁻²].
+
+    ∂y_B/∂φ = −cos φ ξ_B − sin φ η_B (the terms in ∂ξ_B/∂φ, ∂η_B/∂φ of the printed
+    formula cancel: the centre of buoyancy moves along the waterline), and
+    −∂ξ_G/∂χ sin φ + ∂η_G/∂χ cos φ = μ sin(χ − φ)."""
+    s2 = p.g / p.kappa
+    rho = p.rho
+    r1 = s2 * ((1.0 + rho) * (g.cp * g.XB + g.sp * g.EB) - rho * (g.X * g.cp + g.E * g.sp))
+    r2 = s2 * rho * g.mu * (g.sc * g.cp - g.cc * g.sp)
+    return r1, r2
+
+
+def _water_inertia(g: _Sections):
+    """q1, q2, q3 of eq. (3.4) and their χ-derivatives, from (ξ_G', η_G') = μ (cos χ, sin χ):
+    with P = ξ_G cos χ + η_G sin χ and Q = η_G cos χ − ξ_G sin χ, q1 = ξ_G² + η_G², q2 = μ Q,
+    q3 = μ², q1' = 2 μ P, q2' = μ' Q − μ P, q3' = 2 μ μ'."""
+    P = g.X * g.cc + g.E * g.sc
+    Q = g.E * g.cc - g.X * g.sc
+    q = (g.X * g.X + g.E * g.E, g.mu * Q, g.mu * g.mu)
+    dq = (2.0 * g.mu * P, g.dmu * Q - g.mu * P, 2.0 * g.mu * g.dmu)
+    return q, dq
+
+
+def explicit_field_given_forcing(f, u, p: BoxShipParams):
+    """du/dt of eqs. (3.5)–(3.8) in closed form, given the forcing moment `f` [s⁻²].
+
+    M0 Φ̈ = f e1 − N0 Φ̇ − h0 − r0 with M0, h0, r0 of eq. (3.6) from the section geometry
+    (:func:`section_centroid` and the rate of the water centroid along its surface),
+    solved with the explicit inverse of the 2×2 matrix (det M0 > 0 for ρ > 0: K is
+    positive definite). No autodiff and no branches: about 60 operations, two sines and
+    two cosines per evaluation, so it compiles quickly when unrolled in Runge–Kutta
+    stages. No validity mask (see :meth:`BoxShip.vector_field_given_forcing`)."""
+    dphi, dchi = u[2], u[3]
+    g = _sections(u[0], u[1], p)
+    rho = p.rho
+    (q1, q2, q3), (dq1, dq2, dq3) = _water_inertia(g)
+    r1, r2 = _restoring(g, p)
+    h1 = rho * (dq1 * dphi * dchi + dq2 * dchi * dchi)
+    h2 = 0.5 * rho * (-dq1 * dphi * dphi + dq3 * dchi * dchi)
+    b1 = f - p.nu_s * dphi - h1 - r1
+    b2 = -p.nu_w * dchi - h2 - r2
+    m11, m12, m22 = 1.0 + rho * q1, rho * q2, rho * q3
+    inv_det = 1.0 / (m11 * m22 - m12 * m12)
+    return jnp.stack([dphi, dchi, (m22 * b1 - m12 * b2) * inv_det, (m11 * b2 - m12 * b1) * inv_det])
+
+
+def static_moment(phi, p: BoxShipParams):
+    """dP0/dφ along χ = φ (the water surface level) [s⁻²]: the ship's static righting
+    moment per unit roll inertia; a static equilibrium under A0 solves
+    ``static_moment(φ) = A0``. Vectorised over `phi`."""
+    phi = jnp.asarray(phi, jnp.float64)
+    r1, r2 = _restoring(_sections(phi, phi, p), p)
+    return r1 + r2
 
 
 def _deck_angle(p: BoxShipParams):
@@ -252,24 +377,20 @@ def _deck_angle(p: BoxShipParams):
     return jnp.arctan(t)
 
 
-class BoxShip(AbstractFlowModel):
-    """The original box-ship model (paper eqs. 3.1–3.6); state (φ, χ, φ̇, χ̇).
-
-    ``vector_field`` is Lagrange's equations from the energies by autodiff;
-    ``explicit_vector_field`` is eqs. (3.5)–(3.6) as printed. See the module docstring for
-    the geometry, its validity range and the chosen default dimensions.
-    """
+class _AbstractBoxShip(AbstractFlowModel):
+    """What :class:`BoxShip` and :class:`BoxShipLagrangian` share: state, parameters,
+    forcing hook, validity range, statics, geometry. The two differ in how they evaluate
+    the vector field only."""
 
     state_names: ClassVar[tuple[str, ...]] = ("phi", "chi", "phi_dot", "chi_dot")
     angle_states: ClassVar[tuple[int, ...]] = (0, 1, 2, 3)
     params_class: ClassVar[type] = BoxShipParams
-    name: ClassVar[str] = "box_ship"
-    fused_kernels: ClassVar[bool] = False  # a large autodiff graph: let diffrax trace it once
     frequency_parameter: ClassVar[str] = "Omega"
     amplitude_parameter: ClassVar[str] = "A1"
 
-    def default_params(self) -> BoxShipParams:
-        return default_box_params()
+    def default_params(self, **overrides) -> BoxShipParams:
+        """:func:`default_box_params` (keyword arguments override values by name)."""
+        return default_box_params(**overrides)
 
     def _valid(self, u, p):
         return (jnp.abs(u[0]) < _deck_angle(p)) & (jnp.abs(u[1]) < CHI_LIMIT)
@@ -278,12 +399,9 @@ class BoxShip(AbstractFlowModel):
         """The forcing moment A0 + A1 sin(Ωt + ψ) [s⁻²]."""
         return forcing_moment(t, p)
 
-    def vector_field_given_forcing(self, t, u, p, f):
-        out = _box_field_given_forcing(f, u, p)
-        return jnp.where(self._valid(u, p), out, jnp.nan)
-
     def explicit_vector_field(self, t, u, p):
-        """Eqs. (3.5)–(3.6) with q1, q2, q3 of eq. (3.4) (derivatives in χ by autodiff)."""
+        """Eqs. (3.5)–(3.6) as printed, with q1, q2, q3 of eq. (3.4) and their χ-derivatives
+        and ∂y_B/∂φ by autodiff of the centroids (a third evaluation route, for tests)."""
         phi, chi, dphi, dchi = u[0], u[1], u[2], u[3]
         s2 = p.g / p.kappa
         rho = p.rho
@@ -322,26 +440,75 @@ class BoxShip(AbstractFlowModel):
         q, qd = u[:2], u[2:]
         return _kinetic(q, qd, p) + potential_static(q, p) - p.A0 * q[0]
 
+    def mass_matrix(self, u, p):
+        """M0(χ) of eq. (3.6) [dimensionless]."""
+        (q1, q2, q3), _ = _water_inertia(_sections(u[0], u[1], p))
+        rho = p.rho
+        return jnp.stack([jnp.stack([1.0 + rho * q1, rho * q2]), jnp.stack([rho * q2, rho * q3])])
+
+    # ------------------------------------------------------------------ statics
+    def static_equilibria(self, params: Optional[BoxShipParams] = None, *, A0: Optional[float] = None) -> list:
+        """All static equilibria under the constant moment A0 (A1 = 0, at rest, the water
+        surface level: χ = φ), sorted by φ.
+
+        Roots of :func:`static_moment` (φ) = A0 for |φ| below the deck-immersion angle, found
+        on a grid of 2000 points and refined by bisection to 1e-13 rad; each with its
+        stability (the Hessian of P0 in (φ, χ) is positive definite) and its linearised
+        natural frequencies from det(K − ω² M0) = 0 (the lower is the roll mode, the higher
+        the water's sloshing mode).
+
+        **Returns** a list of :class:`~floodjax.models.Equilibrium` (``theta`` = χ − φ = 0).
+        """
+        p = self.default_params() if params is None else params
+        if A0 is not None:
+            p = p.replace(A0=A0)
+        self.validate(p)
+        lim = 0.999 * self.deck_immersion_angle(p)
+        grid = np.linspace(-lim, lim, 2000)
+        g = np.asarray(_static_moment_jit(jnp.asarray(grid), p)) - float(p.A0)
+        idx = np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) <= 0)[0]
+        if idx.size == 0:
+            return []
+        lo, hi = grid[idx].copy(), grid[idx + 1].copy()
+        glo = g[idx].copy()
+        pad = np.zeros(grid.size)
+        for _ in range(50):  # bisection, all brackets at once, in the grid-sized program
+            mid = 0.5 * (lo + hi)
+            pad[: mid.size] = mid
+            gm = np.asarray(_static_moment_jit(jnp.asarray(pad), p))[: mid.size] - float(p.A0)
+            left = np.sign(gm) == np.sign(glo)
+            lo, glo = np.where(left, mid, lo), np.where(left, gm, glo)
+            hi = np.where(left, hi, mid)
+        roots = np.unique(np.round(0.5 * (lo + hi), 13))
+        out = []
+        for phi in roots:
+            u = jnp.array([phi, phi, 0.0, 0.0])
+            K = np.asarray(_stiffness_jit(u, p))
+            M = np.asarray(self.mass_matrix(u, p))
+            stable = bool(np.all(np.linalg.eigvalsh(0.5 * (K + K.T)) > 0))
+            w2 = np.sort(np.real(np.linalg.eigvals(np.linalg.solve(M, K))))
+            freqs = np.sqrt(w2) if stable else np.full(2, np.nan)
+            chk = self.check_validity(np.asarray(u), p)
+            out.append(Equilibrium(float(phi), 0.0, stable, K, freqs, chk.ok, chk.message))
+        return out
+
     def rest_state(self, params: BoxShipParams):
-        """At rest at the loll/heel angle under A0 with the water level (χ = φ): the
-        positive root of the static moment balance, found by bisection on the righting
-        lever; the upright state if none is found."""
-        from scipy.optimize import brentq
+        """At rest at the largest stable static heel under A0 with the water level (χ = φ)
+        (:meth:`static_equilibria`): the natural start for simulations and Newton; the
+        upright state if there is no stable equilibrium."""
+        eqs = [e for e in self.static_equilibria(params) if e.stable]
+        if not eqs:
+            return jnp.zeros(4)
+        phi = max(eqs, key=lambda e: e.phi).phi
+        return jnp.array([phi, phi, 0.0, 0.0])
 
-        A0 = float(params.A0)
-        s2 = float(params.g / params.kappa) * (1.0 + float(params.rho))
-
-        def moment(ph):
-            return float(self.righting_lever(ph, params)[0]) * s2 / float(params.kappa) - A0
-
-        lim = 0.95 * self.deck_immersion_angle(params)
-        grid = np.linspace(1e-4, lim, 200)
-        vals = [moment(g) for g in grid]
-        for a, b, fa, fb in zip(grid[:-1], grid[1:], vals[:-1], vals[1:]):
-            if fa < 0 <= fb:
-                phi = brentq(moment, a, b, xtol=1e-13)
-                return jnp.array([phi, phi, 0.0, 0.0])
-        return jnp.zeros(4)
+    def natural_frequencies(self, params: BoxShipParams) -> np.ndarray:
+        """Linearised natural frequencies [rad/s] (roll, sloshing) at :meth:`rest_state`
+        (NaN if the rest state is not a stable equilibrium)."""
+        eqs = [e for e in self.static_equilibria(params) if e.stable]
+        if not eqs:
+            return np.full(2, np.nan)
+        return np.asarray(max(eqs, key=lambda e: e.phi).natural_frequencies)
 
     def validity_range(self, params: BoxShipParams):
         """|φ| below the deck-immersion angle and |χ| < 80°: beyond them the section
@@ -368,20 +535,18 @@ class BoxShip(AbstractFlowModel):
     def righting_lever(self, phi, params: BoxShipParams, *, flooded: bool = True):
         """GZ(φ) [m] of the whole ship (ship + water) with the water surface level (χ = φ).
 
-        ``dP0/dφ`` along χ = φ, divided by (1 + ρ) σ² and multiplied by κ (positive when
-        the ship is pushed back toward upright). With
-        ``flooded=False`` the water is frozen as a solid at its upright position
-        (χ = 0 in the body), i.e. without the free-surface effect.
+        ``dP0/dφ`` along χ = φ (:func:`static_moment`), divided by (1 + ρ) σ² and
+        multiplied by κ (positive when the ship is pushed back toward upright). With
+        ``flooded=False`` the water is frozen as a solid at its upright position (χ = 0
+        in the body), i.e. without the free-surface effect: ∂P0/∂φ at χ = 0.
         """
         p = params
-
-        def P(ph):
-            chi = ph if flooded else 0.0
-            return potential_static(jnp.stack([ph, jnp.asarray(chi, dtype=jnp.float64) * jnp.ones_like(ph)]), p)
-
-        s2 = p.g / p.kappa
-        dP = jax.vmap(jax.grad(P))(jnp.atleast_1d(jnp.asarray(phi, dtype=jnp.float64)))
-        return dP * p.kappa / ((1.0 + p.rho) * s2)
+        phi = jnp.atleast_1d(jnp.asarray(phi, dtype=jnp.float64))
+        if flooded:
+            m = static_moment(phi, p)
+        else:
+            m = _restoring(_sections(phi, jnp.zeros_like(phi), p), p)[0]
+        return m * p.kappa * p.kappa / ((1.0 + p.rho) * p.g)
 
     def metacentric_height(self, params: BoxShipParams, *, flooded: bool = True) -> float:
         """GM [m] from the geometry: KB + BM − KG_total, minus the free-surface correction
@@ -399,3 +564,49 @@ class BoxShip(AbstractFlowModel):
             gm -= rho / (1.0 + rho) * float(p.b_w) ** 2 / (12.0 * float(p.d_w))
         return gm
 
+
+@jax.jit
+def _static_moment_jit(phi, p):
+    return static_moment(phi, p)
+
+
+@jax.jit
+def _stiffness_jit(u, p):
+    """Hessian of P0 in (φ, χ) = ∂r0/∂(φ, χ) at a state [s⁻²]."""
+
+    def r0(q):
+        return jnp.stack(_restoring(_sections(q[0], q[1], p), p))
+
+    return jax.jacfwd(r0)(u[:2])
+
+
+class BoxShip(_AbstractBoxShip):
+    """The original box-ship model (paper eqs. 3.1–3.8); state (φ, χ, φ̇, χ̇).
+
+    The vector field is eqs. (3.5)–(3.8) in closed form (:func:`explicit_field_given_forcing`:
+    branch-free, no autodiff), so the model runs in the fused Runge–Kutta kernels at about
+    the cost of the simplified model. :class:`BoxShipLagrangian` is the same model by
+    autodiff of the energies (the test reference). See the module docstring for the
+    geometry, its validity range and the chosen default dimensions.
+    """
+
+    name: ClassVar[str] = "box_ship"
+
+    def vector_field_given_forcing(self, t, u, p, f):
+        """F(t, u) given the forcing moment f; NaN outside the valid range (see the module
+        docstring)."""
+        return jnp.where(self._valid(u, p), explicit_field_given_forcing(f, u, p), jnp.nan)
+
+
+class BoxShipLagrangian(_AbstractBoxShip):
+    """The box-ship model with Lagrange's equations built by autodiff of K, P and D of eq.
+    (3.1) at every evaluation (:func:`floodjax.models.lagrangian_vector_field`): the
+    reference :class:`BoxShip` is tested against (to 1e-12). Slow: three nested levels of
+    differentiation per evaluation, and its fused kernels would take minutes to compile,
+    so it runs through diffrax's stage loop (``fused_kernels = False``)."""
+
+    name: ClassVar[str] = "box_ship_lagrangian"
+    fused_kernels: ClassVar[bool] = False  # a large autodiff graph: let diffrax trace it once
+
+    def vector_field_given_forcing(self, t, u, p, f):
+        return jnp.where(self._valid(u, p), _lagrangian_field_given_forcing(f, u, p), jnp.nan)
