@@ -9,7 +9,7 @@ import pytest
 from scipy.optimize import brentq
 
 import floodjax as fj
-from floodjax.models.box_ship import section_centroid, y_buoyancy
+from floodjax.models.box_ship import BoxShipLagrangian, section_centroid, y_buoyancy
 
 
 @pytest.fixture(scope="module")
@@ -17,15 +17,45 @@ def box():
     return fj.BoxShip(), fj.default_box_params(A1=0.4, A0=0.2)
 
 
-def test_builder_matches_printed_equations(box):
-    """Lagrange's equations by autodiff from (3.1)-(3.4) equal eqs. (3.5)-(3.6) as printed,
-    in both section regimes (trapezoid and triangle); same algebra, so 1e-11 absolute."""
+def test_closed_form_matches_lagrange_equations_by_autodiff(box):
+    """The fast closed-form field of ``BoxShip`` (eqs. 3.5-3.8 written out) equals Lagrange's
+    equations built by autodiff of the energies (3.1)-(3.4) (``BoxShipLagrangian``, the
+    reference) in both section regimes of hull and water (the states span trapezoid and
+    triangle on both sides), and so does eqs. (3.5)-(3.6) as printed with the q-derivatives
+    by autodiff (``explicit_vector_field``, a third route). Same equations, different
+    algebra, so round-off only: 1e-12 relative to the field's magnitude (|F| up to ~60 s^-2).
+    The Jacobians (what Newton, Floquet multipliers and Lyapunov tangents use) agree to
+    1e-12 relative as well (|dF/du| up to ~400)."""
     m, p = box
+    ref = BoxShipLagrangian()
     rng = np.random.default_rng(1)
-    us = jnp.asarray(rng.uniform([-0.5, -0.6, -2, -3], [0.5, 0.6, 2, 3], size=(40, 4)))
+    us = jnp.asarray(rng.uniform([-0.55, -0.6, -2, -3], [0.55, 0.6, 2, 3], size=(60, 4)))
+    phi_s, chi_s = m.critical_angles(p)
+    assert np.any(np.abs(us[:, 0]) > phi_s) and np.any(np.abs(us[:, 0]) < phi_s)
+    assert np.any(np.abs(us[:, 1]) > chi_s) and np.any(np.abs(us[:, 1]) < chi_s)
     a = jax.jit(jax.vmap(lambda u: m.vector_field(1.3, u, p)))(us)
-    b = jax.jit(jax.vmap(lambda u: m.explicit_vector_field(1.3, u, p)))(us)
-    np.testing.assert_allclose(a, b, rtol=0, atol=1e-11)
+    b = jax.jit(jax.vmap(lambda u: ref.vector_field(1.3, u, p)))(us)
+    c = jax.jit(jax.vmap(lambda u: m.explicit_vector_field(1.3, u, p)))(us)
+    scale = float(jnp.max(jnp.abs(b)))
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(c, b, rtol=0, atol=1e-12 * scale)
+    ja = jax.jit(jax.vmap(jax.jacfwd(lambda u: m.vector_field(1.3, u, p))))(us)
+    jb = jax.jit(jax.vmap(jax.jacfwd(lambda u: ref.vector_field(1.3, u, p))))(us)
+    np.testing.assert_allclose(ja, jb, rtol=0, atol=1e-12 * float(jnp.max(jnp.abs(jb))))
+
+
+def test_default_params_overrides_and_interface():
+    """``BoxShip().default_params(**overrides)`` works like the simplified model's
+    ``fj.default_params(**overrides)``: overrides by name, ``ValueError`` naming an unknown
+    parameter; the parameter table gives units and a source for every parameter."""
+    m = fj.BoxShip()
+    p = m.default_params(A1=0.2, Omega=5.0)
+    assert float(p.A1) == 0.2 and float(p.Omega) == 5.0 and float(p.b_s) == 0.6
+    with pytest.raises(ValueError, match="A2"):
+        m.default_params(A2=0.1)
+    for name, info in fj.BoxShipParams.info.items():
+        assert info.source in ("paper", "chosen", "derived"), name
+        assert info.units, name
 
 
 def test_centroid_by_direct_integration():

@@ -294,9 +294,10 @@ class AbstractFlowModel(_AbstractModel):
 
     angle_states: ClassVar[tuple[int, ...]] = ()
     #: whether final-state solves may use floodjax's fused Runge–Kutta kernels (see
-    #: floodjax.flow). Models whose vector field is itself a large autodiff graph (the box
-    #: ship) set False: unrolling 13 stages of it makes XLA compile for minutes, while
-    #: diffrax's stage loop traces it once.
+    #: floodjax.flow). Models whose vector field is itself a large autodiff graph (the
+    #: box ship's autodiff reference ``BoxShipLagrangian``) set False: unrolling 13
+    #: stages of it makes XLA compile for minutes, while diffrax's stage loop traces it
+    #: once.
     fused_kernels: ClassVar[bool] = True
     #: the parameter that is the forcing frequency Ω [rad/s] (``None``: autonomous)
     frequency_parameter: ClassVar[Optional[str]] = None
