@@ -22,6 +22,7 @@ Two kinds of model exist:
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 from typing import Any, ClassVar, NamedTuple, Optional
 
@@ -118,6 +119,37 @@ class ValidityRange(NamedTuple):
 
         parts = [f"|{n}| reaches {show(n, w)} (limit {show(n, lim)})" for n, w, lim in bad]
         return ValidityCheck(False, worst, dict(self.limits), "; ".join(parts) + f": {self.reason}")
+
+
+class FailureReason(enum.IntEnum):
+    """Why an integration of a flow model failed (:meth:`AbstractFlowModel.explain_failure`)."""
+
+    #: the integration did not fail where it was re-run
+    NONE = 0
+    #: the fixed steps are too coarse: the same interval integrated with adaptive steps
+    #: stays finite and inside the model's range of validity
+    STEP_TOO_COARSE = 1
+    #: the motion itself leaves the model's range of validity (e.g. capsize or deck
+    #: immersion): adaptive steps leave it too
+    OUTSIDE_VALIDITY = 2
+    #: the solution blows up with adaptive steps as well, inside the range of validity
+    BLOW_UP = 3
+
+
+class FailureReport(NamedTuple):
+    """Where and why an integration failed (:meth:`AbstractFlowModel.explain_failure`).
+
+    **Fields**: `reason` (:class:`FailureReason`); `time` [s] of the last finite state
+    before the failure (NaN when nothing failed); `state` there (the model's units);
+    `period` (the forcing period in which it failed, counted from `t0`; −1 when nothing
+    failed); `message` (what happened, where, why if known, and what to try).
+    """
+
+    reason: FailureReason
+    time: float
+    state: np.ndarray
+    period: int
+    message: str
 
 
 def _is_concrete(x) -> bool:
@@ -344,6 +376,97 @@ class AbstractFlowModel(_AbstractModel):
         if self.frequency_parameter is None:
             return None
         return params.get(self.frequency_parameter)
+
+    def steps_per_period(self, params, accuracy: float = 1e-9) -> Optional[int]:
+        """Fixed Dopri8 steps per forcing period that make one period of the flow accurate
+        to `accuracy` (max-norm error of the one-period map) at these parameters, from the
+        model's one-period accuracy check; ``None`` (this default) when the model states
+        none: each fixed-step path then keeps its own default (continuation 60, Lyapunov
+        spectra 10, scans 30 steps per period). Concrete parameters only."""
+        return None
+
+    def explain_failure(
+        self, params, u0, *, n_periods: int, t0: float = 0.0, steps_per_period: Optional[int] = None
+    ) -> FailureReport:
+        """Re-run a failed integration and say where and why it failed.
+
+        The trajectory from `u0` at `t0` is integrated period by period (fixed Dopri8 steps
+        when `steps_per_period` is given, the path that failed; adaptive Dopri8 at
+        rtol = atol = 1e-10 otherwise) to find the first period that ends non-finite or
+        outside :meth:`validity_range`. That period is then integrated again from its last
+        finite state with adaptive steps: if that stays finite and valid, the fixed steps
+        were too coarse (the fix: more steps per period, :meth:`steps_per_period`); if it
+        leaves the range of validity, the motion does (no integrator fixes that); if it
+        blows up inside the range, the equations do. Costs one simulation of `n_periods`.
+        For periodically forced models; concrete arguments only.
+
+        **Returns** a :class:`FailureReport`.
+
+        **Raises** ``ValueError`` for an autonomous model or `n_periods` < 1.
+        """
+        from ..flow import IntegratorOptions, simulate  # flow imports this module
+
+        omega = self.forcing_frequency(params)
+        if omega is None:
+            raise ValueError(f"explain_failure needs a periodically forced model; {type(self).__name__} is autonomous")
+        if not (isinstance(n_periods, int) and n_periods >= 1):
+            raise ValueError(f"n_periods must be an integer >= 1, got {n_periods!r}")
+        T = 2.0 * math.pi / float(omega)
+        names = tuple(self.state_names)
+        vr = self.validity_range(params)
+
+        def first_bad(us):
+            finite = np.all(np.isfinite(us), axis=-1)
+            ok = finite.copy()
+            if vr is not None:
+                for k, lim in vr.limits.items():
+                    ok &= ~(np.abs(us[:, names.index(k)]) >= lim)
+            bad = np.nonzero(~ok)[0]
+            return (int(bad[0]) if bad.size else -1), finite
+
+        opts = IntegratorOptions(steps_per_period=steps_per_period, max_steps=100_000)
+        tr = simulate(self, params, jnp.asarray(u0), t0=t0, n_periods=n_periods, n_save=n_periods + 1, options=opts)
+        us = np.asarray(tr.us)
+        k, _ = first_bad(us)
+        path = f"{steps_per_period} fixed steps per period" if steps_per_period else "adaptive steps"
+        if k < 0:
+            return FailureReport(FailureReason.NONE, math.nan, us[-1], -1,
+                                 f"{n_periods} periods with {path} from this state stay finite and valid")
+        t_k, u_k = float(t0) + (k - 1) * T, us[k - 1]
+        fine = simulate(self, params, jnp.asarray(u_k), t0=t_k, n_periods=1, n_save=201,
+                        options=IntegratorOptions(max_steps=20_000))
+        fu = np.asarray(fine.us)
+        j, finite = first_bad(fu)
+        where = f"in forcing period {k} (t = {t_k:.4g}–{t_k + T:.4g} s), from the state " + ", ".join(
+            f"{n} = {x:.4g}" for n, x in zip(names, u_k))
+        if j < 0:
+            if steps_per_period is None:
+                return FailureReport(FailureReason.NONE, t_k, u_k, k,
+                                     f"the period {where} integrates cleanly when re-run alone")
+            need = self.steps_per_period(params)
+            hint = f"{need}" if need is not None and need > steps_per_period else f"{4 * steps_per_period}"
+            return FailureReport(
+                FailureReason.STEP_TOO_COARSE, t_k, u_k, k,
+                f"the fixed-step integration ({path}) became non-finite {where}, while adaptive steps "
+                f"integrate that period finite and inside the validity range: the step "
+                f"T/{steps_per_period} = {T / steps_per_period:.3g} s is too coarse for this motion; "
+                f"try --steps-per-period {hint} (steps_per_period={hint})")
+        u_j = fu[j] if finite[j] else fu[j - 1]
+        t_j = float(np.asarray(fine.ts)[j if finite[j] else j - 1])
+        near_edge = vr is not None and any(
+            abs(u_j[names.index(n)]) >= 0.9 * lim for n, lim in vr.limits.items())
+        if vr is not None and (finite[j] or near_edge):
+            state = ", ".join(f"{n} = {x:.4g}" for n, x in zip(names, u_j))
+            return FailureReport(
+                FailureReason.OUTSIDE_VALIDITY, t_j, u_j, k,
+                f"the motion leaves the model's range of validity at t = {t_j:.4g} s ({state}; "
+                f"{vr.reason}) {where}; adaptive steps leave it too, so no integrator setting fixes "
+                "this: the model does not describe the motion there (e.g. capsize); try a smaller "
+                "forcing amplitude or another initial state")
+        return FailureReport(
+            FailureReason.BLOW_UP, t_j, u_j, k,
+            f"the solution blows up near t = {t_j:.4g} s {where}, with adaptive steps as well; "
+            "check the parameters and the initial state")
 
     def energy(self, u, params):
         """Total mechanical energy (only for models that define one)."""

@@ -73,6 +73,7 @@ from .base import (
     AbstractFlowModel,
     AbstractParams,
     Bound,
+    FailureReason,
     ParamInfo,
     ValidityRange,
     param_field,
@@ -82,6 +83,17 @@ from .lagrangian import lagrangian_vector_field
 
 #: |χ| beyond which the box model refuses to evaluate (tan χ grows without bound) [rad]
 CHI_LIMIT = math.radians(80.0)
+
+#: the largest h·ω_s (fixed step h [s] times the sloshing frequency ω_s [rad/s] at the
+#: rest state) at which one forcing period of Dopri8 is accurate to 1e-12 (max-norm) for
+#: motions that stay in one section regime of the water. Measured (``benchmarks/
+#: bench_box_ship.py --accuracy``: attractor states of the default box for Ω ∈ {1.5, 2,
+#: 3.5, 5, 7} rad/s, error against 1000 steps): 1e-12 needs Ω·n ≈ 105 rad/s steps per
+#: period at every Ω, i.e. h·ω_s ≈ 2π·5.88/105 = 0.35. Dopri8's error scales as h⁸, so
+#: an accuracy ε needs h·ω_s ≤ 0.35 (ε/1e-12)^(1/8).
+STEP_SLOSH_PRODUCT_1E12 = 0.35
+#: the fewest fixed steps per period :meth:`BoxShip.steps_per_period` returns (chosen)
+MIN_STEPS_PER_PERIOD = 10
 
 
 class BoxShipParams(AbstractParams):
@@ -387,6 +399,10 @@ class _AbstractBoxShip(AbstractFlowModel):
     params_class: ClassVar[type] = BoxShipParams
     frequency_parameter: ClassVar[str] = "Omega"
     amplitude_parameter: ClassVar[str] = "A1"
+    #: the default scan window [rad/s, s⁻²] (chosen: it spans the roll (2.65 rad/s) and
+    #: sloshing (5.88 rad/s) resonances of the default box, with the amplitudes of the
+    #: simplified model's window)
+    parameter_window: ClassVar[dict] = {"Omega": (2.0, 7.0), "A1": (0.0, 0.8)}
 
     def default_params(self, **overrides) -> BoxShipParams:
         """:func:`default_box_params` (keyword arguments override values by name)."""
@@ -509,6 +525,67 @@ class _AbstractBoxShip(AbstractFlowModel):
         if not eqs:
             return np.full(2, np.nan)
         return np.asarray(max(eqs, key=lambda e: e.phi).natural_frequencies)
+
+    def steps_per_period(self, params: BoxShipParams, accuracy: float = 1e-9) -> int:
+        """Fixed Dopri8 steps per forcing period for a one-period error below `accuracy`.
+
+        n = ⌈2π ω_s / (Ω · hω)⌉ with hω = 0.35 (accuracy/1e-12)^(1/8)
+        (:data:`STEP_SLOSH_PRODUCT_1E12`, from the one-period accuracy check) and ω_s the
+        water's sloshing frequency at the rest state (:meth:`natural_frequencies`; the
+        fastest time scale of the model), at least :data:`MIN_STEPS_PER_PERIOD`. So it
+        grows as 1/Ω and with a stiffer sloshing mode (a shallower or narrower
+        compartment). Defaults: 13 at Ω = 3.5, 9 → 10 at Ω = 5 (accuracy 1e-9).
+
+        **Limitation.** This holds for motions that stay on one side of the water's section
+        change χ* (:meth:`critical_angles`). Where the water crosses χ* with χ̇ ≠ 0 the
+        vector field itself jumps (the curvature of the water centroid's path changes),
+        and any fixed-step method is then first-order there: the one-period error is
+        1e-5–1e-2 for 10–120 steps on the large-amplitude attractors of the default box
+        (A1 ≥ 0.5 at Ω ≤ 5), whatever n. Use adaptive steps (which shrink at the switch)
+        for accurate trajectories there; fixed-step Lyapunov exponents there are
+        estimates of the same dynamics, not converged to the tolerance.
+
+        **Raises** ``ValueError`` unless 0 < accuracy < 1.
+        """
+        if not (0.0 < float(accuracy) < 1.0):
+            raise ValueError(f"accuracy must lie in (0, 1), got {accuracy!r}")
+        w = self.natural_frequencies(params)
+        w_s = float(w[1]) if np.all(np.isfinite(w)) else self._upright_sloshing_frequency(params)
+        hw = STEP_SLOSH_PRODUCT_1E12 * (float(accuracy) / 1e-12) ** 0.125
+        n = math.ceil(2.0 * math.pi * w_s / (float(params.Omega) * hw) - 1e-9)
+        return max(MIN_STEPS_PER_PERIOD, int(n))
+
+    def _upright_sloshing_frequency(self, params: BoxShipParams) -> float:
+        """The higher linearised frequency at the upright state [rad/s] (|det| form, for
+        when no stable rest state exists)."""
+        u = jnp.zeros(4)
+        K = np.asarray(_stiffness_jit(u, params))
+        M = np.asarray(self.mass_matrix(u, params))
+        w2 = np.abs(np.real(np.linalg.eigvals(np.linalg.solve(M, K))))
+        return float(np.sqrt(np.max(w2)))
+
+    def explain_failure(self, params, u0, *, n_periods: int, t0: float = 0.0, steps_per_period=None):
+        """:meth:`AbstractFlowModel.explain_failure`, adding where the failing period stands
+        with respect to the box's section changes: when the water crosses χ* there the
+        vector field jumps, fixed steps are first-order across it, and the message says so."""
+        rep = super().explain_failure(params, u0, n_periods=n_periods, t0=t0, steps_per_period=steps_per_period)
+        if rep.reason == FailureReason.NONE:
+            return rep
+        phi_s, chi_s = self.critical_angles(params)
+        u = np.asarray(rep.state, dtype=float)
+        notes = []
+        if np.all(np.isfinite(u)):
+            if abs(u[1]) > 0.8 * chi_s:
+                notes.append(f"the water section changes from trapezoid to triangle at |χ| = χ* = "
+                             f"{math.degrees(chi_s):.1f}° (|χ| = {math.degrees(abs(u[1])):.1f}° here): the vector "
+                             "field jumps there when χ̇ ≠ 0, so fixed steps lose their order across it")
+            if abs(u[0]) > 0.8 * phi_s:
+                notes.append(f"the hull's bilge emerges at |φ| = φ* = {math.degrees(phi_s):.1f}° "
+                             f"(|φ| = {math.degrees(abs(u[0])):.1f}° here; the deck immerses at "
+                             f"{math.degrees(self.deck_immersion_angle(params)):.1f}°, the model's limit)")
+        if not notes:
+            return rep
+        return rep._replace(message=rep.message + "; geometry: " + "; ".join(notes))
 
     def validity_range(self, params: BoxShipParams):
         """|φ| below the deck-immersion angle and |χ| < 80°: beyond them the section

@@ -25,13 +25,46 @@ def add_lyapunov_arguments(p, *, transient: int = 200, average: int = 500) -> No
                    help=f"forcing periods discarded before the tangent starts (maps: iterations; default {transient})")
     g.add_argument("--average", type=int, default=average, help=f"periods averaged (maps: iterations; default {average})")
     g.add_argument("--align", type=int, default=10, help="periods of basis alignment before averaging (default 10)")
-    g.add_argument("--steps-per-period", type=int, default=10,
-                   help="fixed Runge–Kutta steps per forcing period / per --interval (default 10)")
+    g.add_argument("--steps-per-period", type=int, default=None,
+                   help="fixed Runge–Kutta steps per forcing period / per --interval (default: the model's "
+                   "choice from its one-period accuracy check, model.steps_per_period; 10 for models "
+                   "that state none)")
     g.add_argument("--solver", default="dopri8", choices=_SOLVERS, help="Runge–Kutta tableau (default dopri8)")
     g.add_argument("--interval", type=float, default=1.0,
                    help="re-orthonormalisation interval of an autonomous flow [time units] (default 1)")
     g.add_argument("--n-exponents", type=int, default=None, help="how many exponents (default: all)")
     g.add_argument("--t0", type=float, default=0.0, help="phase of the section [s] (default 0)")
+
+
+#: fixed steps per period of the Lyapunov paths for models that state no choice
+DEFAULT_LYAPUNOV_STEPS = 10
+
+
+def resolve_steps_per_period(args, model, params_list) -> int:
+    """``--steps-per-period`` if given, else the most that ``model.steps_per_period`` asks
+    for over `params_list` (e.g. the corners of a scan grid), else 10; stored back on
+    `args` so every option built from it agrees."""
+    from ...models.base import AbstractFlowModel
+
+    if args.steps_per_period is None:
+        asked = [model.steps_per_period(p) for p in params_list] if isinstance(model, AbstractFlowModel) else []
+        asked = [n for n in asked if n is not None]
+        args.steps_per_period = max(asked) if asked else DEFAULT_LYAPUNOV_STEPS
+    return args.steps_per_period
+
+
+def failure_report(model, params, u0, args):
+    """``model.explain_failure`` for a failed spectrum of a forced flow model (the
+    transient plus averaged periods re-run at the same steps per period); ``None`` for
+    other models or when the re-run finds nothing."""
+    from ...models.base import AbstractFlowModel, FailureReason
+
+    if not isinstance(model, AbstractFlowModel) or model.forcing_frequency(params) is None:
+        return None
+    rep = model.explain_failure(params, np.asarray(u0), t0=args.t0,
+                                n_periods=args.transient + args.align + args.average,
+                                steps_per_period=args.steps_per_period)
+    return None if rep.reason == FailureReason.NONE else rep
 
 
 def lyapunov_options(args, **overrides):
@@ -95,6 +128,7 @@ def run(args) -> int:
     if is_map:
         res = map_lyapunov_spectrum(model, params, u0, options=map_lyapunov_options(args))
     else:
+        resolve_steps_per_period(args, model, [params])
         opts = lyapunov_options(args, divergence=not args.no_divergence)
         res = lyapunov_spectrum(model, params, u0, options=opts)
     summary = res.summary()
@@ -107,10 +141,16 @@ def run(args) -> int:
         ax.figure.savefig(args.plot, dpi=130)
         result["figure"] = str(args.plot)
     ok = summary["status"] == "SUCCESS"
+    report = None if (ok or is_map) else failure_report(model, params, u0, args)
+    if report is not None:
+        result["failure"] = {"reason": report.reason.name, "time": report.time, "period": report.period,
+                             "state": [float(x) for x in report.state], "message": report.message}
     if args.json:
         print_json(result)
         return 0 if ok else 1
     print(f"Lyapunov spectrum: {summary['status']}")
+    if report is not None:
+        print(f"  why: {report.message}")
     for i, lam in enumerate(summary["exponents"]):
         conv = summary["convergence"][i]
         print(f"  λ{i + 1} = {lam: .6f} {summary['units']}   (change over the last half {conv:.1e})")

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common import CLIError, add_json_argument, add_model_arguments, print_json, progress, resolve_model_and_params
-from .lyapunov import add_lyapunov_arguments, lyapunov_options
+from .lyapunov import add_lyapunov_arguments, lyapunov_options, resolve_steps_per_period
 
 
 def _axis(text: str, flag: str):
@@ -96,6 +96,8 @@ def run(args) -> int:
         y = _axis(args.y, "--y") if args.y is not None else default_axis(model, "y", 41)
     except ValueError as e:
         raise CLIError(f"{e} (--x and --y: NAME:START:STOP:NUM)") from None
+    corners = [params.replace(**{x[0]: float(a), y[0]: float(b)}) for a in (x[1][0], x[1][-1]) for b in (y[1][0], y[1][-1])]
+    resolve_steps_per_period(args, model, corners)
     if args.quantity in ("lambda1", "spectrum"):
         opts = lyapunov_options(args)
         quantity = LargestExponent(opts) if args.quantity == "lambda1" else Spectrum(opts)
