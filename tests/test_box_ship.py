@@ -199,3 +199,51 @@ def test_leaving_the_valid_range_is_a_failure_status():
 def test_box_invalid_geometry(change, match):
     with pytest.raises(ValueError, match=match):
         fj.BoxShip().validate(fj.default_box_params(**change))
+
+
+def test_steps_per_period_scales_with_sloshing_frequency_and_omega():
+    """The box's steps per period follow its one-period accuracy rule: proportional to the
+    sloshing frequency over Ω (h·ω_s fixed), 8th-root in the accuracy (Dopri8), at least
+    10; the base model states none (each path keeps its own default)."""
+    m = fj.BoxShip()
+    p = m.default_params()
+    w_s = float(m.natural_frequencies(p)[1])
+    assert 5.0 < w_s < 7.0  # the sloshing mode of the default box (5.88 rad/s)
+    n35 = m.steps_per_period(p.replace(Omega=3.5))
+    n15 = m.steps_per_period(p.replace(Omega=1.5))
+    assert n35 == math.ceil(2 * math.pi * w_s / (3.5 * 0.35 * 1e3 ** 0.125))
+    assert n15 >= 2 * n35 - 1  # ~ 1/Ω
+    assert m.steps_per_period(p.replace(Omega=3.5), 1e-12) > n35
+    assert m.steps_per_period(p.replace(Omega=50.0)) == 10
+    with pytest.raises(ValueError, match="accuracy"):
+        m.steps_per_period(p, 0.0)
+    assert fj.FloodedShip().steps_per_period(fj.default_params()) is None
+
+
+def test_explain_failure_outside_validity():
+    """A forcing far beyond the model (A1 = 30 s^-2 at Omega = 2) heels the box past deck
+    immersion: explain_failure re-runs it, finds that adaptive steps leave the validity
+    range too, and says so with the time, the state and what to try."""
+    from floodjax.models.base import FailureReason
+
+    m = fj.BoxShip()
+    p = fj.default_box_params(A1=30.0, Omega=2.0)
+    rep = m.explain_failure(p, np.array([0.2, 0.2, 0.0, 0.0]), n_periods=10)
+    assert rep.reason == FailureReason.OUTSIDE_VALIDITY
+    assert np.isfinite(rep.time) and rep.period >= 1
+    assert "range of validity" in rep.message and "smaller" in rep.message
+
+
+def test_cli_takes_the_models_steps_per_period():
+    """``floodjax lyapunov``/``scan`` without --steps-per-period use the model's choice (the
+    most over the given parameter points), an explicit value wins, and models that state
+    none keep the old default of 10."""
+    import argparse
+
+    from floodjax.cli.commands.lyapunov import resolve_steps_per_period
+
+    m = fj.BoxShip()
+    ps = [m.default_params(Omega=3.5), m.default_params(Omega=2.0)]
+    assert resolve_steps_per_period(argparse.Namespace(steps_per_period=None), m, ps) == m.steps_per_period(ps[1])
+    assert resolve_steps_per_period(argparse.Namespace(steps_per_period=7), m, ps) == 7
+    assert resolve_steps_per_period(argparse.Namespace(steps_per_period=None), fj.FloodedShip(), [fj.default_params()]) == 10
