@@ -145,7 +145,8 @@ class BoxShipParams(AbstractParams):
         "nu_s": ParamInfo("1/s", "roll damping coefficient", "paper", "0.05 (the ν_φ of Figs 10–12)"),
         "nu_w": ParamInfo("1/s", "water damping coefficient", "paper", "0.05 (the ν_θ of Figs 10–12)"),
         "A0": ParamInfo("1/s²", "constant heel moment", "paper", "0 (Fig. 10)"),
-        "A1": ParamInfo("1/s²", "amplitude of the wave-exciting moment", "paper", "range 0–1.5 s⁻² (§3a)"),
+        "A1": ParamInfo("1/s²", "amplitude of the wave-exciting moment", "chosen",
+                        "0.3 s⁻²: the simplified model's default, inside the paper's range 0–1.5 s⁻² (§3a)"),
         "Omega": ParamInfo("rad/s", "wave frequency", "paper", "3.5 rad/s (Fig. 12)"),
         "psi": ParamInfo("rad", "phase of the wave-exciting moment", "chosen", "0"),
     }
@@ -166,8 +167,8 @@ class BoxShipParams(AbstractParams):
 
 def default_box_params(**overrides) -> BoxShipParams:
     """The default (chosen) box geometry of the module docstring, ν = 0.05, Ω = 3.5,
-    A0 = 0, A1 = 0; keyword arguments override values by name (``ValueError`` for an
-    unknown name)."""
+    A0 = 0, A1 = 0.3 (the simplified model's default forcing); keyword arguments override
+    values by name (``ValueError`` for an unknown name)."""
     p = BoxShipParams(
         b_s=0.60,
         d_s=0.15,
@@ -182,7 +183,7 @@ def default_box_params(**overrides) -> BoxShipParams:
         nu_s=0.05,
         nu_w=0.05,
         A0=0.0,
-        A1=0.0,
+        A1=0.3,
         Omega=3.5,
         psi=0.0,
     )
