@@ -42,6 +42,9 @@ def test_closed_form_matches_lagrange_equations_by_autodiff(box):
     ja = jax.jit(jax.vmap(jax.jacfwd(lambda u: m.vector_field(1.3, u, p))))(us)
     jb = jax.jit(jax.vmap(jax.jacfwd(lambda u: ref.vector_field(1.3, u, p))))(us)
     np.testing.assert_allclose(ja, jb, rtol=0, atol=1e-12 * float(jnp.max(jnp.abs(jb))))
+    # the closed-form divergence (used by the Lyapunov kernels) is the trace of that Jacobian
+    dv = jax.jit(jax.vmap(lambda u: m.divergence(1.3, u, p)))(us)
+    np.testing.assert_allclose(dv, jnp.trace(jb, axis1=1, axis2=2), rtol=0, atol=1e-12 * float(jnp.max(jnp.abs(jb))))
 
 
 def test_default_params_overrides_and_interface():

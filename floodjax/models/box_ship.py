@@ -369,6 +369,25 @@ def explicit_field_given_forcing(f, u, p: BoxShipParams):
     return jnp.stack([dphi, dchi, (m22 * b1 - m12 * b2) * inv_det, (m11 * b2 - m12 * b1) * inv_det])
 
 
+def explicit_divergence(u, p: BoxShipParams):
+    """tr ∂F/∂u of :func:`explicit_field_given_forcing` in closed form [s⁻¹] (the forcing
+    does not enter). Only the accelerations depend on the rates, M0 depends on the angles
+    alone, and b = (b1, b2) is quadratic in the rates, so tr ∂F/∂u = [M0⁻¹ ∂b/∂Φ̇]₁₁ +
+    [M0⁻¹ ∂b/∂Φ̇]₂₂ with ∂b1/∂φ̇ = −ν_s − ρ q1' χ̇, ∂b1/∂χ̇ = −ρ (q1' φ̇ + 2 q2' χ̇),
+    ∂b2/∂φ̇ = ρ q1' φ̇, ∂b2/∂χ̇ = −ν_w − ρ q3' χ̇. Used by the Lyapunov kernels' divergence
+    integral (instead of four Jacobian-vector products per stage)."""
+    dphi, dchi = u[2], u[3]
+    g = _sections(u[0], u[1], p)
+    rho = p.rho
+    (q1, q2, q3), (dq1, dq2, dq3) = _water_inertia(g)
+    b1p = -p.nu_s - rho * dq1 * dchi
+    b1c = -rho * (dq1 * dphi + 2.0 * dq2 * dchi)
+    b2p = rho * dq1 * dphi
+    b2c = -p.nu_w - rho * dq3 * dchi
+    m11, m12, m22 = 1.0 + rho * q1, rho * q2, rho * q3
+    return (m22 * b1p - m12 * b2p + m11 * b2c - m12 * b1c) / (m11 * m22 - m12 * m12)
+
+
 def static_moment(phi, p: BoxShipParams):
     """dP0/dφ along χ = φ (the water surface level) [s⁻²]: the ship's static righting
     moment per unit roll inertia; a static equilibrium under A0 solves
@@ -674,6 +693,10 @@ class BoxShip(_AbstractBoxShip):
         """F(t, u) given the forcing moment f; NaN outside the valid range (see the module
         docstring)."""
         return jnp.where(self._valid(u, p), explicit_field_given_forcing(f, u, p), jnp.nan)
+
+    def divergence(self, t, u, p):
+        """tr ∂F/∂u in closed form (:func:`explicit_divergence`); NaN outside the valid range."""
+        return jnp.where(self._valid(u, p), explicit_divergence(u, p), jnp.nan)
 
 
 class BoxShipLagrangian(_AbstractBoxShip):
