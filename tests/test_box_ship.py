@@ -179,7 +179,7 @@ def test_energy_conserved_without_damping_and_waves():
     """nu = 0, A1 = 0: K + P0 - A0 phi is conserved; with rtol 1e-12 over 20 s the drift is
     O(1e-11); 1e-8 allows for the kinks of the piecewise geometry."""
     m = fj.BoxShip()
-    p = fj.default_box_params(nu_s=0.0, nu_w=0.0, A0=0.3)
+    p = fj.default_box_params(nu_s=0.0, nu_w=0.0, A0=0.3, A1=0.0)
     u0 = jnp.array([0.25, 0.1, 0.0, 0.0])
     tr = fj.simulate(m, p, u0, t1=20.0, n_save=50, options=fj.IntegratorOptions(rtol=1e-12, atol=1e-12))
     assert int(tr.status) == 0
