@@ -169,7 +169,7 @@ def main(argv=None):
             pts = {"Omega": om.ravel(), "A1": a1.ravel()}
             q = LargestExponent(opts)
             rows[label] = timed(lambda: fj.parameter_scan(m, p, points=pts, quantity=q, progress=False)["lambda1"], 1)
-        report(f"64x64 λ1 scan (LargestExponent, 200 + 500 periods, 10 steps/period; box window Ω 2–7)", rows,
+        report("64x64 λ1 scan (LargestExponent, 200 + 500 periods, 10 steps/period; box window Ω 2–7)", rows,
                per=g * g * 700 * 10)
 
     if a.accuracy:

@@ -67,7 +67,6 @@ from typing import ClassVar, NamedTuple, Optional
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jaxtyping import Array, ArrayLike, Float
 
 from .base import (
     AbstractFlowModel,
