@@ -9,7 +9,7 @@ import pytest
 from scipy.optimize import brentq
 
 import floodjax as fj
-from floodjax.models.box_ship import section_centroid, y_buoyancy
+from floodjax.models.box_ship import BoxShipLagrangian, section_centroid, y_buoyancy
 
 
 @pytest.fixture(scope="module")
@@ -17,15 +17,48 @@ def box():
     return fj.BoxShip(), fj.default_box_params(A1=0.4, A0=0.2)
 
 
-def test_builder_matches_printed_equations(box):
-    """Lagrange's equations by autodiff from (3.1)-(3.4) equal eqs. (3.5)-(3.6) as printed,
-    in both section regimes (trapezoid and triangle); same algebra, so 1e-11 absolute."""
+def test_closed_form_matches_lagrange_equations_by_autodiff(box):
+    """The fast closed-form field of ``BoxShip`` (eqs. 3.5-3.8 written out) equals Lagrange's
+    equations built by autodiff of the energies (3.1)-(3.4) (``BoxShipLagrangian``, the
+    reference) in both section regimes of hull and water (the states span trapezoid and
+    triangle on both sides), and so does eqs. (3.5)-(3.6) as printed with the q-derivatives
+    by autodiff (``explicit_vector_field``, a third route). Same equations, different
+    algebra, so round-off only: 1e-12 relative to the field's magnitude (|F| up to ~60 s^-2).
+    The Jacobians (what Newton, Floquet multipliers and Lyapunov tangents use) agree to
+    1e-12 relative as well (|dF/du| up to ~400)."""
     m, p = box
+    ref = BoxShipLagrangian()
     rng = np.random.default_rng(1)
-    us = jnp.asarray(rng.uniform([-0.5, -0.6, -2, -3], [0.5, 0.6, 2, 3], size=(40, 4)))
+    us = jnp.asarray(rng.uniform([-0.55, -0.6, -2, -3], [0.55, 0.6, 2, 3], size=(60, 4)))
+    phi_s, chi_s = m.critical_angles(p)
+    assert np.any(np.abs(us[:, 0]) > phi_s) and np.any(np.abs(us[:, 0]) < phi_s)
+    assert np.any(np.abs(us[:, 1]) > chi_s) and np.any(np.abs(us[:, 1]) < chi_s)
     a = jax.jit(jax.vmap(lambda u: m.vector_field(1.3, u, p)))(us)
-    b = jax.jit(jax.vmap(lambda u: m.explicit_vector_field(1.3, u, p)))(us)
-    np.testing.assert_allclose(a, b, rtol=0, atol=1e-11)
+    b = jax.jit(jax.vmap(lambda u: ref.vector_field(1.3, u, p)))(us)
+    c = jax.jit(jax.vmap(lambda u: m.explicit_vector_field(1.3, u, p)))(us)
+    scale = float(jnp.max(jnp.abs(b)))
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(c, b, rtol=0, atol=1e-12 * scale)
+    ja = jax.jit(jax.vmap(jax.jacfwd(lambda u: m.vector_field(1.3, u, p))))(us)
+    jb = jax.jit(jax.vmap(jax.jacfwd(lambda u: ref.vector_field(1.3, u, p))))(us)
+    np.testing.assert_allclose(ja, jb, rtol=0, atol=1e-12 * float(jnp.max(jnp.abs(jb))))
+    # the closed-form divergence (used by the Lyapunov kernels) is the trace of that Jacobian
+    dv = jax.jit(jax.vmap(lambda u: m.divergence(1.3, u, p)))(us)
+    np.testing.assert_allclose(dv, jnp.trace(jb, axis1=1, axis2=2), rtol=0, atol=1e-12 * float(jnp.max(jnp.abs(jb))))
+
+
+def test_default_params_overrides_and_interface():
+    """``BoxShip().default_params(**overrides)`` works like the simplified model's
+    ``fj.default_params(**overrides)``: overrides by name, ``ValueError`` naming an unknown
+    parameter; the parameter table gives units and a source for every parameter."""
+    m = fj.BoxShip()
+    p = m.default_params(A1=0.2, Omega=5.0)
+    assert float(p.A1) == 0.2 and float(p.Omega) == 5.0 and float(p.b_s) == 0.6
+    with pytest.raises(ValueError, match="A2"):
+        m.default_params(A2=0.1)
+    for name, info in fj.BoxShipParams.info.items():
+        assert info.source in ("paper", "chosen", "derived"), name
+        assert info.units, name
 
 
 def test_centroid_by_direct_integration():
@@ -146,7 +179,7 @@ def test_energy_conserved_without_damping_and_waves():
     """nu = 0, A1 = 0: K + P0 - A0 phi is conserved; with rtol 1e-12 over 20 s the drift is
     O(1e-11); 1e-8 allows for the kinks of the piecewise geometry."""
     m = fj.BoxShip()
-    p = fj.default_box_params(nu_s=0.0, nu_w=0.0, A0=0.3)
+    p = fj.default_box_params(nu_s=0.0, nu_w=0.0, A0=0.3, A1=0.0)
     u0 = jnp.array([0.25, 0.1, 0.0, 0.0])
     tr = fj.simulate(m, p, u0, t1=20.0, n_save=50, options=fj.IntegratorOptions(rtol=1e-12, atol=1e-12))
     assert int(tr.status) == 0
@@ -169,3 +202,51 @@ def test_leaving_the_valid_range_is_a_failure_status():
 def test_box_invalid_geometry(change, match):
     with pytest.raises(ValueError, match=match):
         fj.BoxShip().validate(fj.default_box_params(**change))
+
+
+def test_steps_per_period_scales_with_sloshing_frequency_and_omega():
+    """The box's steps per period follow its one-period accuracy rule: proportional to the
+    sloshing frequency over Ω (h·ω_s fixed), 8th-root in the accuracy (Dopri8), at least
+    10; the base model states none (each path keeps its own default)."""
+    m = fj.BoxShip()
+    p = m.default_params()
+    w_s = float(m.natural_frequencies(p)[1])
+    assert 5.0 < w_s < 7.0  # the sloshing mode of the default box (5.88 rad/s)
+    n35 = m.steps_per_period(p.replace(Omega=3.5))
+    n15 = m.steps_per_period(p.replace(Omega=1.5))
+    assert n35 == math.ceil(2 * math.pi * w_s / (3.5 * 0.35 * 1e3 ** 0.125))
+    assert n15 >= 2 * n35 - 1  # ~ 1/Ω
+    assert m.steps_per_period(p.replace(Omega=3.5), 1e-12) > n35
+    assert m.steps_per_period(p.replace(Omega=50.0)) == 10
+    with pytest.raises(ValueError, match="accuracy"):
+        m.steps_per_period(p, 0.0)
+    assert fj.FloodedShip().steps_per_period(fj.default_params()) is None
+
+
+def test_explain_failure_outside_validity():
+    """A forcing far beyond the model (A1 = 30 s^-2 at Omega = 2) heels the box past deck
+    immersion: explain_failure re-runs it, finds that adaptive steps leave the validity
+    range too, and says so with the time, the state and what to try."""
+    from floodjax.models.base import FailureReason
+
+    m = fj.BoxShip()
+    p = fj.default_box_params(A1=30.0, Omega=2.0)
+    rep = m.explain_failure(p, np.array([0.2, 0.2, 0.0, 0.0]), n_periods=10)
+    assert rep.reason == FailureReason.OUTSIDE_VALIDITY
+    assert np.isfinite(rep.time) and rep.period >= 1
+    assert "range of validity" in rep.message and "smaller" in rep.message
+
+
+def test_cli_takes_the_models_steps_per_period():
+    """``floodjax lyapunov``/``scan`` without --steps-per-period use the model's choice (the
+    most over the given parameter points), an explicit value wins, and models that state
+    none keep the old default of 10."""
+    import argparse
+
+    from floodjax.cli.commands.lyapunov import resolve_steps_per_period
+
+    m = fj.BoxShip()
+    ps = [m.default_params(Omega=3.5), m.default_params(Omega=2.0)]
+    assert resolve_steps_per_period(argparse.Namespace(steps_per_period=None), m, ps) == m.steps_per_period(ps[1])
+    assert resolve_steps_per_period(argparse.Namespace(steps_per_period=7), m, ps) == 7
+    assert resolve_steps_per_period(argparse.Namespace(steps_per_period=None), fj.FloodedShip(), [fj.default_params()]) == 10
