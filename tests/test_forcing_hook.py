@@ -96,8 +96,8 @@ def test_tabulated_and_untabulated_spectra_agree(model, params):
 
 
 def test_box_ship_forcing_table_holds_its_forcing_at_the_stage_phases():
-    """The box ship, whose Lyapunov kernel takes minutes to compile (so its spectrum is
-    not run here): the lane integrator's forcing table holds the model's forcing at
+    """The box ship (its fused Lyapunov kernel compiles 3–4× longer than the simplified
+    model's, so its spectrum is not run here): the lane integrator's forcing table holds the model's forcing at
     every stage phase t = (j + c_i) h of the step grid, per lane (3 lanes with different
     Ω), to 1e-15 (the stage time is rounded once either way). With the bitwise identity
     of the hook above and the tabulated = untabulated spectra of the other models, the
