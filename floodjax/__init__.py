@@ -56,6 +56,7 @@ _EXPORTS = {
     "DecayWindow": (".fitting", "DecayWindow"),
     "default_box_params": (".models", "default_box_params"),
     "default_params": (".models", "default_params"),
+    "enable_compilation_cache": (".compilation_cache", "enable_compilation_cache"),
     "default_roll_params": (".models", "default_roll_params"),
     "delay_embed": (".timeseries", "delay_embed"),
     "DelayedLogistic": (".models", "DelayedLogistic"),

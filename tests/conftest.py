@@ -11,6 +11,10 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 # process, two pytest-xdist workers on two cores oversubscribe the machine (a 205x205
 # Cholesky measured 70-300 ms instead of 0.3 ms). One BLAS thread per worker.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# the command line turns on JAX's persistent compilation cache (in ~/.cache/floodjax/xla);
+# tests that call floodjax.cli.main in-process must not write there or change JAX's
+# configuration for the tests that follow (tests of the cache pass --cache-dir explicitly)
+os.environ.setdefault("FLOODJAX_NO_CACHE", "1")
 
 import jax  # noqa: E402
 

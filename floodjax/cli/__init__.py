@@ -12,7 +12,7 @@ import importlib
 import pkgutil
 import sys
 
-from .common import CLIError
+from .common import CLIError, add_cache_arguments
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -32,7 +32,25 @@ def build_parser() -> argparse.ArgumentParser:
             continue
         mod = importlib.import_module(f"{commands.__name__}.{info.name}")
         mod.register(sub)
+    for p in sub.choices.values():
+        add_cache_arguments(p)
     return parser
+
+
+def _use_cache(args) -> None:
+    """Turn on JAX's persistent compilation cache for the command (every command: the
+    second run of a command loads its compiled programs), unless ``--no-cache`` or
+    ``FLOODJAX_NO_CACHE=1``; ``--cache-dir`` overrides ``FLOODJAX_CACHE_DIR`` and the
+    default directory (:mod:`floodjax.compilation_cache`)."""
+    from ..compilation_cache import cache_disabled_by_environment, enable_compilation_cache
+
+    if getattr(args, "no_cache", False) or cache_disabled_by_environment():
+        return
+    try:
+        enable_compilation_cache(getattr(args, "cache_dir", None))
+    except OSError as e:
+        # an unwritable cache directory must not stop the command: compile as without one
+        print(f"floodjax {args.command}: warning: compilation cache disabled ({e})", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -43,6 +61,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
+        _use_cache(args)
         return int(args.func(args) or 0)
     except CLIError as e:
         print(f"floodjax {args.command}: error: {e}", file=sys.stderr)

@@ -78,6 +78,24 @@ def add_model_arguments(parser: argparse.ArgumentParser, *, default_model: str =
     parser.add_argument("--params", type=Path, default=None, metavar="FILE.toml", help="TOML file with a [params] table")
 
 
+def add_cache_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--cache-dir DIR`` and ``--no-cache`` (added to every command by
+    :func:`floodjax.cli.build_parser`; see :mod:`floodjax.compilation_cache`)."""
+    g = parser.add_argument_group("compilation cache")
+    g.add_argument(
+        "--cache-dir",
+        default=None,
+        metavar="DIR",
+        help="directory of JAX's persistent compilation cache (default: $FLOODJAX_CACHE_DIR, "
+        "else $XDG_CACHE_HOME/floodjax/xla or ~/.cache/floodjax/xla)",
+    )
+    g.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="do not use the persistent compilation cache (also: FLOODJAX_NO_CACHE=1)",
+    )
+
+
 def add_json_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print a machine-readable JSON result")
 

@@ -17,7 +17,7 @@ from .branch import continue_branch
 from .curves import continue_curve, criticality_along, fold_curve_from_gpd
 from .kinds import BifurcationKind, Criticality
 from .options import ContinuationOptions
-from .programs import enable_compilation_cache
+from ..compilation_cache import enable_compilation_cache
 from .results import BifurcationCurve, BifurcationSet, Branch, SpecialPoint, load_result
 from .switching import switch, switch_branch_point, switch_period_doubling
 from .system import (

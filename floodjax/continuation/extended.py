@@ -393,7 +393,8 @@ def residual(
 def third_derivatives(f: Callable, u, vr, vi, kind_code):
     """D³f(u)[d1, d2, d3] for the direction triples the normal forms need, as a (4, n)
     array: PD: (vr, vr, vr) in row 0; NS: (vr,vr,vr), (vr,vi,vi), (vr,vr,vi), (vi,vi,vi);
-    zeros otherwise (`kind_code` may be traced: ``lax.switch``)."""
+    zeros otherwise (`kind_code` 0, 1 (PD), 2 (NS); may be traced: one program computes
+    the four NS triples for both PD and NS, a third of the compile time of one program each)."""
     n = u.shape[0]
 
     def d3(d1, d2, d3_):
@@ -401,16 +402,16 @@ def third_derivatives(f: Callable, u, vr, vi, kind_code):
         g2 = lambda uu: jax.jvp(g1, (uu,), (d2,))[1]  # noqa: E731
         return jax.jvp(g2, (u,), (d3_,))[1]
 
-    def third_pd():
-        return jnp.zeros((4, n)).at[0].set(d3(vr, vr, vr))
-
-    def third_ns():
+    def third():
+        # one program for PD and NS (the PD triples other than the first vanish there,
+        # v being real; they are masked to exact zeros)
         trip = jnp.stack(
             [jnp.stack([vr, vr, vr]), jnp.stack([vr, vi, vi]), jnp.stack([vr, vr, vi]), jnp.stack([vi, vi, vi])]
         )
-        return jax.vmap(lambda t3: d3(t3[0], t3[1], t3[2]))(trip)
+        out = jax.vmap(lambda t3: d3(t3[0], t3[1], t3[2]))(trip)
+        return jnp.where((kind_code == 1) & (jnp.arange(4) > 0)[:, None], 0.0, out)
 
-    return jax.lax.switch(kind_code, [lambda: jnp.zeros((4, n)), third_pd, third_ns])
+    return jax.lax.cond(kind_code == 0, lambda: jnp.zeros((4, n)), third)
 
 
 def codim2_parts(kind_code, A, theta, v, w, Hr, Hi, C4, have3, mu=None):

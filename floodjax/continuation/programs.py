@@ -16,7 +16,8 @@ iteration count of the base map, ``lax.fori_loop``; forward-mode autodiff goes t
 it), the bifurcation kind of an extended system (a traced switch), the start, the borders
 and every parameter value are traced: one program serves every period, kind and parameter
 value of a given map. A flow model pays its compile time once per process (and once per
-machine with :func:`enable_compilation_cache`).
+machine with :func:`floodjax.compilation_cache.enable_compilation_cache`, which every
+command of the command line turns on).
 
 **The systems** are those of :mod:`~floodjax.continuation.extended` (one definition of
 T^N, of the bordered solve g and of the codimension-two test functions and normal forms);
@@ -87,24 +88,6 @@ N_MONITORS = N_TESTS
 _CACHE: dict = {}
 
 
-def enable_compilation_cache(path: str | None = None) -> str:
-    """Turn on JAX's persistent compilation cache (compiled programs are stored on disk and
-    reused by later processes: a flow model's continuation programs compile in tens of
-    seconds once, then load in well under a second).
-
-    `path` defaults to ``$FLOODJAX_CACHE_DIR`` or ``~/.cache/floodjax/xla``. Called by the
-    command line, the examples and the benchmark; a library import never changes JAX's
-    configuration by itself. Returns the directory.
-    """
-    import os
-
-    path = path or os.environ.get("FLOODJAX_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "floodjax", "xla")
-    os.makedirs(path, exist_ok=True)
-    jax.config.update("jax_compilation_cache_dir", path)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
-    return path
-
-
 class Programs:
     """The jitted programs of one base map and one parameter structure (see the module
     docstring: one program per continued parameter or parameter pair, everything else
@@ -120,7 +103,7 @@ class Programs:
         self._ext = {}
         self._second = {}
         self._bp = {}
-        base = system.base
+        base = system.base_for_programs
         unflatten = codec.unflatten
         self.iterate = jax.jit(lambda u, pvec, N: iterate(base, u, unflatten(pvec), N))
 
@@ -130,13 +113,15 @@ class Programs:
             names += (self.codec.names[idx2],)
         return names
 
-    def _T_of(self, idx1, idx2=None, high_order=False):
+    def _T_of(self, idx1, idx2=None):
         """T^N at zz = (u, q1[, q2]) with the parameter(s) idx1 (, idx2) set to q (static
-        indices), through :func:`~floodjax.continuation.extended.map_power`."""
+        indices), through :func:`~floodjax.continuation.extended.map_power`, with the
+        system's program map (:attr:`MapSystem.base_for_programs`: for flow models the
+        Runge–Kutta stages in a loop)."""
         n = self.n
         names = self._names(idx1, idx2)
         k = len(names)
-        base = self.system.base_for_high_order if high_order else self.system.base
+        base = self.system.base_for_programs
         unflatten = self.codec.unflatten
 
         def T_of(zz, pvec, N):
@@ -158,15 +143,14 @@ class Programs:
         f = self._ext.get(key)
         if f is None:
             T_of = self._T_of(idx1, idx2)
-            T_hi = self._T_of(idx1, idx2, high_order=True)
-            f = self._ext[key] = jax.jit(_packed(functools.partial(_ext_step, T_of, T_hi, self.n), self.ext_spec))
+            f = self._ext[key] = jax.jit(_packed(functools.partial(_ext_step, T_of, T_of, self.n), self.ext_spec))
         return _unpack(np.asarray(f(*args)), self.ext_spec)
 
     def locate_branch_point(self, idx, *args) -> dict:
         """Newton on the regular extended system of a branch point (compiled on first use)."""
         f = self._bp.get(idx)
         if f is None:
-            base = self.system.base
+            base = self.system.base_for_programs
             names = self._names(idx)
             unflatten = self.codec.unflatten
             f = self._bp[idx] = jax.jit(
@@ -432,12 +416,10 @@ def _ext_step(
         return out, A, st
 
     def full_eval(zz, D):
-        """T^N, J1 = ∂T^N/∂(u, q1, q2) and H[k] = ∂(A d_k)/∂(u, q1, q2) for the real
+        """T^N, J1 = ∂T^N/∂(u, q1, q2) and H[k] = ∂(A d_k)/∂(u, q1, q2) for the two real
         directions D[k], in one forward-over-forward pass (with the stage-looped
         integrator for flow models: a fifth of the compile time of the unrolled stages at
         about twice the run time, and this runs once per point)."""
-        k = D.shape[0]
-
         def inner(zz):
             u, q = zz[:n], zz[n:]
             f = lambda uu: T_hi(jnp.concatenate([uu, q]), pvec, N)  # noqa: E731
@@ -447,22 +429,17 @@ def _ext_step(
             return stacked, (stacked, st)
 
         Jst, (vals, st) = jax.jacfwd(inner, has_aux=True)(zz)
-        H = Jst[1:]
-        if k == 1:
-            H = jnp.concatenate([H, jnp.zeros_like(H)], axis=0)
-        return vals[0], Jst[0], H, st
+        return vals[0], Jst[0], Jst[1:], st
 
     def evaluate(z, full, prev):
         zz = z[: n + 2]
         if full:
             # directions: the critical vector of the previous evaluation (at the same z
             # once the chord iteration has converged, so the Jacobian is then exact)
+            # (one program for every kind: two directions, the second zero unless H, which
+            # halves what this step compiles against one program per direction count)
             vp = prev["v"]
-            out, J1, H, st = lax.cond(
-                is_ns,
-                lambda: full_eval(zz, jnp.stack([vp.real, vp.imag])),
-                lambda: full_eval(zz, vp.real[None, :]),
-            )
+            out, J1, H, st = full_eval(zz, jnp.stack([vp.real, jnp.where(is_ns, vp.imag, 0.0)]))
             A = J1[:, :n]
         else:
             out, A, st = chord_eval(zz)

@@ -271,6 +271,18 @@ class _AbstractModel(eqx.Module):
         return params.validate()
 
 
+def check_accuracy(accuracy) -> float:
+    """`accuracy` of :meth:`AbstractFlowModel.steps_per_period` as a float (``ValueError``
+    unless it is a positive finite number)."""
+    import math
+
+    if isinstance(accuracy, bool) or not isinstance(accuracy, (int, float)) or not (
+        math.isfinite(accuracy) and accuracy > 0
+    ):
+        raise ValueError(f"accuracy must be a positive finite number, got {accuracy!r}")
+    return float(accuracy)
+
+
 class AbstractFlowModel(_AbstractModel):
     """An ODE model ``du/dt = F(t, u, params)``.
 
@@ -336,6 +348,29 @@ class AbstractFlowModel(_AbstractModel):
         something other than ``None``; checked on abstract values, nothing is computed)."""
         p = self.default_params()
         return jax.eval_shape(self.forcing, jnp.zeros(()), p) is not None
+
+    def steps_per_period(self, params, accuracy: float = 1e-9) -> int:
+        """Fixed Dopri8 steps per forcing period that keep the error of one period of the
+        stroboscopic map below `accuracy` (max-norm, model units) at these parameters: the
+        continuation integrator's default (``floodjax continue`` and ``floodjax curves``
+        when ``--steps-per-period`` is not given).
+
+        The default, 60, is the continuation engine's historical default
+        (:data:`floodjax.continuation.system.DEFAULT_STEPS_PER_PERIOD`). Models with a
+        measured accuracy table override it (the flooded ship:
+        :meth:`floodjax.models.flooded_ship.FloodedShip.steps_per_period`); a model whose
+        cost per step is high and whose dynamics are slow relative to its forcing should.
+
+        **Arguments**: `params` (concrete values: the forcing frequency is read from
+        them); `accuracy` > 0, the tolerated map error per forcing period.
+
+        **Returns** an integer >= 1 (even, so that the half-period symmetric map can use
+        it).
+
+        **Raises** ``ValueError`` for a non-positive or non-finite `accuracy`.
+        """
+        check_accuracy(accuracy)
+        return 60
 
     def forcing_frequency(self, params):
         """Angular frequency Ω [rad/s] of the periodic forcing (the parameter named by

@@ -234,6 +234,42 @@ def wave_moment(t, p: FloodedShipParams):
     return p.A0 + p.A1 * jnp.sin(p.Omega * t + p.psi)
 
 
+#: max-norm error of one forcing period of the stroboscopic map with fixed-step Dopri8
+#: against 1000 steps per period, at attractor states for A0 ∈ {0, 1}, A1 ∈ {0.1, 0.4, 0.8}
+#: (provisional coefficients; measured by ``benchmarks/bench_continuation.py --accuracy``,
+#: the table of :mod:`floodjax.continuation.system`): Ω [rad/s] -> {steps: error}
+MAP_ERROR_TABLE = {
+    1.0: {30: 2.9e-6, 40: 2.0e-7, 60: 5.2e-9, 80: 4.4e-10},
+    1.5: {30: 1.5e-7, 40: 1.7e-8, 60: 6.8e-10, 80: 6.9e-11},
+    2.0: {30: 2.3e-8, 40: 1.6e-9, 60: 3.0e-11, 80: 2.2e-12},
+    3.5: {30: 4.1e-11, 40: 4.0e-12, 60: 1.5e-13, 80: 1.5e-14},
+    5.0: {30: 1.5e-12, 40: 1.5e-13, 60: 1e-14, 80: 1e-15},
+}
+
+
+def ship_steps_per_period(omega: float, accuracy: float = 1e-9) -> int:
+    """Fixed Dopri8 steps per forcing period for the flooded ship at forcing frequency
+    `omega` [rad/s] with a map error per period below `accuracy`, from
+    :data:`MAP_ERROR_TABLE`: the column of the largest tabulated Ω at or below `omega`
+    (the error falls as Ω grows: a conservative choice; Ω < 1 uses the Ω = 1 column) and
+    the fewest tabulated steps that meet `accuracy`; beyond the table, the 80-step entry
+    scaled with the method's order 8 (error ∝ steps⁻⁸), rounded up to an even number.
+    E.g. 30 steps at Ω = 3.5 and 1e-9, 60 at Ω = 2."""
+    from .base import check_accuracy
+
+    accuracy = check_accuracy(accuracy)
+    omega = float(omega)
+    if not (math.isfinite(omega) and omega > 0):
+        raise ValueError(f"the forcing frequency Omega must be positive and finite, got {omega!r}")
+    cols = [w for w in sorted(MAP_ERROR_TABLE) if w <= omega]
+    col = MAP_ERROR_TABLE[cols[-1] if cols else min(MAP_ERROR_TABLE)]
+    for steps in sorted(col):
+        if col[steps] <= accuracy:
+            return steps
+    n80 = 80.0 * (col[80] / accuracy) ** (1.0 / 8.0)
+    return int(2 * math.ceil(n80 / 2.0))
+
+
 class FloodedShip(AbstractFlowModel):
     """The simplified flooded-ship model, eq. (3.16) written out explicitly.
 
@@ -262,6 +298,12 @@ class FloodedShip(AbstractFlowModel):
     def forcing(self, t, p):
         """The wave-exciting moment f1(t) = A0 + A1 sin(Ωt + ψ) [s⁻²] (eq. 3.16)."""
         return wave_moment(t, p)
+
+    def steps_per_period(self, params, accuracy: float = 1e-9) -> int:
+        """Steps per forcing period from the measured accuracy table
+        (:func:`ship_steps_per_period` at the parameters' Ω): 30 at Ω ≥ 3.5 rad/s, 60 at
+        Ω = 2, for the default `accuracy` 1e-9 (map error per period)."""
+        return ship_steps_per_period(float(params.Omega), accuracy)
 
     def validity_range(self, params):
         """|φ| ≤ 34.2° (see :data:`VALIDITY_REASON`)."""

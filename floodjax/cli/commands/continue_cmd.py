@@ -57,22 +57,33 @@ def register(sub):
     p.add_argument("--state", default=None, help="state drawn against the parameter (default phi)")
     p.add_argument("--out", default="floodjax_branch.npz", help="branch file ('' for none)")
     p.add_argument("--plot", default="floodjax_branch.png", help="figure file ('' for none)")
-    p.add_argument("--no-cache", action="store_true", help="do not use the persistent compilation cache")
     add_integrator_arguments(p)
     add_json_argument(p)
     p.set_defaults(func=run)
 
 
-def continuation_integrator(args):
-    """The continuation integrator: fixed steps (default 60 per period) unless the user
-    gives adaptive tolerances with --steps-per-period 0."""
+def continuation_integrator(args, model=None, params=None, ranges=None):
+    """The continuation integrator: fixed Dopri8 steps unless the user gives adaptive
+    tolerances with --steps-per-period 0. Without --steps-per-period the count comes from
+    the model's accuracy hook, ``model.steps_per_period(params)``
+    (:meth:`floodjax.models.base.AbstractFlowModel.steps_per_period`), evaluated at the
+    lowest forcing frequency in `ranges` ({parameter: (low, high)}) when the frequency
+    parameter is swept (the map error grows as Ω falls)."""
     import diffrax
 
     from ...continuation.system import DEFAULT_STEPS_PER_PERIOD
     from ...flow import IntegratorOptions
 
     solver = {"dopri8": diffrax.Dopri8, "dopri5": diffrax.Dopri5, "tsit5": diffrax.Tsit5}[args.solver]()
-    spp = DEFAULT_STEPS_PER_PERIOD if args.steps_per_period is None else args.steps_per_period
+    spp = args.steps_per_period
+    if spp is None:
+        spp = DEFAULT_STEPS_PER_PERIOD
+        if model is not None and params is not None and args.solver == "dopri8":
+            freq = model.frequency_parameter
+            p = params
+            if freq is not None and ranges and freq in ranges:
+                p = params.replace(**{freq: float(min(ranges[freq]))})
+            spp = int(model.steps_per_period(p))
     try:
         if spp == 0:
             return IntegratorOptions(solver=solver, rtol=args.rtol, atol=args.atol)
@@ -104,12 +115,13 @@ def _option(args, cfg, name, key=None, default=None):
     return cfg.get(key or name, default)
 
 
-def build_system(model, params, args, symmetric):
+def build_system(model, params, args, symmetric, ranges=None):
     from ...continuation import map_system
     from ...models.base import AbstractFlowModel
 
     if isinstance(model, AbstractFlowModel):
-        return map_system(model, options=continuation_integrator(args), symmetric=symmetric)
+        opts = continuation_integrator(args, model, params, ranges)
+        return map_system(model, options=opts, symmetric=symmetric)
     if symmetric:
         raise CLIError("--symmetric needs a forced flow model")
     return map_system(model)
@@ -131,7 +143,7 @@ def start_state(model, params, system, args, period):
 
 
 def run(args) -> int:
-    from ...continuation import ContinuationOptions, continue_branch, enable_compilation_cache
+    from ...continuation import ContinuationOptions, continue_branch
 
     model, params, cfg_all = resolve_model_and_params(args)
     cfg = cfg_all.get(_TABLE, {})
@@ -156,8 +168,6 @@ def run(args) -> int:
         raise CLIError(str(e)) from None
     period = int(_option(args, cfg, "period", default=1))
     symmetric = bool(args.symmetric or cfg.get("symmetric", False))
-    if not args.no_cache:
-        enable_compilation_cache()
     opt_kw = {}
     for attr, key in (("ds", "ds"), ("ds_max", "ds_max"), ("max_points", "max_points")):
         v = _option(args, cfg, attr, key)
@@ -169,7 +179,7 @@ def run(args) -> int:
             opts = opts.replace(ds=opts.ds_max)
     except (TypeError, ValueError) as e:
         raise CLIError(str(e)) from None
-    system = build_system(model, params, args, symmetric)
+    system = build_system(model, params, args, symmetric, {name: rng})
     if period < 1:
         raise CLIError(f"--period must be >= 1, got {period}")
     # with the half-period map Q, the (asymmetric) period-N solutions are fixed points of Q^(2N)

@@ -46,14 +46,13 @@ def register(sub):
     p.add_argument("--max-points", type=int, default=None, help="point budget per curve direction (default 400)")
     p.add_argument("--out", default="floodjax_curves.npz", help="result file ('' for none)")
     p.add_argument("--plot", default="floodjax_curves.png", help="figure file ('' for none)")
-    p.add_argument("--no-cache", action="store_true", help="do not use the persistent compilation cache")
     add_integrator_arguments(p)
     add_json_argument(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from ...continuation import ContinuationOptions, Seed, bifurcation_set, enable_compilation_cache
+    from ...continuation import ContinuationOptions, Seed, bifurcation_set
     from ...continuation.system import check_half_period_symmetry
     from ...models.base import AbstractFlowModel
 
@@ -92,9 +91,7 @@ def run(args) -> int:
         symmetric = check_half_period_symmetry(model, params) < 1e-10 and check_half_period_symmetry(
             model, params.replace(**{x: float(params.get(x)) * 1.01 + 0.01, y: float(params.get(y)) * 1.01 + 0.01})
         ) < 1e-10
-    if not args.no_cache:
-        enable_compilation_cache()
-    system = build_system(model, params, args, symmetric)
+    system = build_system(model, params, args, symmetric, {x: xr, y: yr})
     period = 2 if symmetric else 1
     quiet = args.json
     y0 = args.y_start if args.y_start is not None else cfg.get("y_start", yr[0])

@@ -95,7 +95,6 @@ def register(sub):
                    help="write every figure into DIR: " + ", ".join(_FIGURES.values()))
     for key, fname in _FIGURES.items():
         o.add_argument(f"--plot-{key}", type=optional_path, default=None, metavar="FILE", help=f"write the {key} figure to FILE")
-    o.add_argument("--no-cache", action="store_true", help="do not use the persistent compilation cache")
     o.add_argument("--quiet", action="store_true", help="no progress messages")
     add_json_argument(p)
     p.set_defaults(func=run)
@@ -320,10 +319,6 @@ def run(args) -> int:
         bootstrap=args.bootstrap,
         lm=LevenbergMarquardtOptions(),
     )
-    if not args.no_cache:
-        from ...continuation import enable_compilation_cache
-
-        enable_compilation_cache()
     progress(f"fitting {type(model).__name__} to {len(records)} record(s) ...", quiet=quiet)
     fit = fit_decay(records, model, params, fit=fit_names, fit_per_record=_split(args.fit_per_record), classic=classic, options=options)
     comparisons = []
