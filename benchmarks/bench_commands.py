@@ -56,17 +56,17 @@ def commands(out: Path, src: Path) -> dict:
         ],
         "curves": [
             "curves", "--x", "Omega", "--x-range", "2,5", "--y", "A1", "--y-range", "0,0.8", "--seed", "3.0",
-            "--seed", "3.5", "--set", "A0=1.0", "--plot", str(out / "fig11b.png"),
+            "--seed", "3.5", "--set", "A0=1.0", "--plot", str(out / "fig11b.png"), "--out", str(out / "curves.npz"),
         ],
         "fit-decay": ["fit-decay", str(decay), "--units", "rad", "--plot-dir", "", "--json"],
     }
 
 
-def run_once(argv, env, log):
+def run_once(argv, env, log, cwd):
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     p = subprocess.run([sys.executable, "-m", "floodjax", *argv], env=env, stdout=subprocess.PIPE,
-                       stderr=subprocess.STDOUT, text=True)
+                       stderr=subprocess.STDOUT, text=True, cwd=cwd)
     wall = time.perf_counter() - t0
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
@@ -102,8 +102,8 @@ def main(argv=None) -> int:
         for n in names:
             cache = work / f"cache_{n}"
             env["FLOODJAX_CACHE_DIR"] = str(cache)
-            cold = run_once(cmds[n], env, log)
-            cached = [run_once(cmds[n], env, log) for _ in range(max(1, args.repeat))]
+            cold = run_once(cmds[n], env, log, out)
+            cached = [run_once(cmds[n], env, log, out) for _ in range(max(1, args.repeat))]
             results[n] = dict(cold=cold, cached=cached)
             c = min(cached, key=lambda r: r["cpu"])
             print(f"{n:>10s}: cold {cold['wall']:6.2f} s wall {cold['cpu']:6.2f} s cpu | cached "

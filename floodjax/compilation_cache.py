@@ -28,9 +28,10 @@ from typing import Optional
 ENV_DIR = "FLOODJAX_CACHE_DIR"
 #: environment variable that turns the command line's cache off (``1``, ``true``, ``yes``)
 ENV_OFF = "FLOODJAX_NO_CACHE"
-#: programs that compile faster than this [s] are not written to the cache (writing and
-#: looking up tiny programs costs more than compiling them)
-MIN_COMPILE_SECS = 0.1
+#: programs that compile faster than this [s] are not written to the cache. 0: every
+#: program is (measured on ``floodjax orbit``: its dozen small programs, 0.05-0.5 s each
+#: to compile on a loaded machine, load faster than they compile)
+MIN_COMPILE_SECS = 0.0
 
 
 def default_cache_dir() -> str:

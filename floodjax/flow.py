@@ -64,6 +64,11 @@ class IntegratorOptions(eqx.Module):
       mode (``jax.grad``) set ``fused=False`` and a reverse-mode ``adjoint``, or use fixed
       steps (the fixed-step kernel supports both modes). ``simulate`` always uses
       ``diffrax.diffeqsolve``.
+    - `rolled`: with `fused`, run the Runge–Kutta stages of each step in a loop instead of
+      unrolled (:func:`rk_step`, ``rolled=True``): the same arithmetic up to the order of
+      summation (~1e-15 per step), several times less to trace and compile, about 2.4×
+      the run time per step on XLA:CPU. For short jobs where compilation dominates (the
+      ``floodjax orbit`` command uses it); default False.
     """
 
     solver: diffrax.AbstractSolver = diffrax.Dopri8()
@@ -74,6 +79,7 @@ class IntegratorOptions(eqx.Module):
     dt0: Optional[float] = None
     adjoint: diffrax.AbstractAdjoint = diffrax.ForwardMode()
     fused: bool = True
+    rolled: bool = False
 
     def __check_init__(self):
         if not isinstance(self.solver, diffrax.AbstractSolver):
@@ -90,6 +96,9 @@ class IntegratorOptions(eqx.Module):
             raise ValueError(
                 f"steps_per_period must be None or an integer >= 1, got {self.steps_per_period!r}"
             )
+        for name in ("fused", "rolled"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
         if self.dt0 is not None and not (self.dt0 > 0):
             raise ValueError(f"dt0 must be None or > 0, got {self.dt0!r}")
 
@@ -201,13 +210,14 @@ def rk_step(
     - `rolled`: run the stages in a ``lax.fori_loop`` over the tableau (as arrays) instead
       of unrolling them: the same arithmetic up to the order of summation (~1e-15), about
       ten times less to compile and about twice the run time. For programs that
-      differentiate the step to third order (the continuation engine's normal forms),
-      where compile time dominates. `y` must then be an array; no error estimate.
+      differentiate the step to high order (the continuation engine) and for short jobs
+      (``IntegratorOptions(rolled=True)``), where compile time dominates. `y` must then be
+      an array.
     """
     if rolled:
-        if with_error or stage_barrier is not None or stage_args is not None:
-            raise ValueError("rk_step(rolled=True) supports neither with_error, stage_barrier nor stage_args")
-        return _rk_step_rolled(f, t, y, h, args, tab)
+        if stage_barrier is not None or stage_args is not None:
+            raise ValueError("rk_step(rolled=True) supports neither stage_barrier nor stage_args")
+        return _rk_step_rolled(f, t, y, h, args, tab, with_error=with_error)
     s = len(tab.b) if with_error else used_stages(tab)
 
     def combine(coeffs, y, ks):
@@ -238,11 +248,12 @@ def rk_step(
     return y1
 
 
-def _rk_step_rolled(f, t, y, h, args, tab: _Tableau):
+def _rk_step_rolled(f, t, y, h, args, tab: _Tableau, *, with_error: bool = False):
     """One explicit Runge–Kutta step with the stages in a ``lax.fori_loop`` (see
     :func:`rk_step`, ``rolled=True``): K_i = f(t + c_i h, y + h Σ_j a_ij K_j), then
-    y + h Σ_i b_i K_i, with the tableau as arrays (trailing error-only stages dropped)."""
-    s = used_stages(tab)
+    y + h Σ_i b_i K_i, with the tableau as arrays (trailing error-only stages dropped
+    unless `with_error`: then also ``h Σ_i b_err,i K_i``)."""
+    s = len(tab.b) if with_error else used_stages(tab)
     A = np.zeros((s, s))
     for i, row in enumerate(tab.a[: s - 1]):
         A[i + 1, : len(row)] = row
@@ -255,7 +266,10 @@ def _rk_step_rolled(f, t, y, h, args, tab: _Tableau):
         return K.at[i].set(f(t + cj[i] * h, yi, args))
 
     K = jax.lax.fori_loop(0, s, stage, jnp.zeros((s,) + jnp.shape(y), jnp.result_type(y)))
-    return y + h * jnp.tensordot(bj, K, axes=1)
+    y1 = y + h * jnp.tensordot(bj, K, axes=1)
+    if with_error:
+        return y1, h * jnp.tensordot(jnp.asarray(np.asarray(tab.b_error[:s])), K, axes=1)
+    return y1
 
 
 def fixed_step_solve(f, t0, t1, y0, args, n_steps: int, tab: _Tableau, *, rolled: bool = False):
@@ -289,6 +303,7 @@ def adaptive_step_solve(
     safety: float = 0.9,
     factor_min: float = 0.2,
     factor_max: float = 10.0,
+    rolled: bool = False,
 ):
     """Integrate from t0 to t1 with the fused stages and adaptive steps; return
     ``(y(t1), status, n_steps)``.
@@ -302,6 +317,7 @@ def adaptive_step_solve(
     derivatives of the numerical map for its step sequence, as with diffrax's controllers.
     Only the final state is kept (this is the Poincaré map's kernel: no dense output).
     Statuses: SUCCESS, MAX_STEPS_REACHED, INTEGRATION_FAILED (step underflow), NONFINITE.
+    `rolled`: the stages of each step in a loop (:func:`rk_step`, ``rolled=True``).
     """
     if tab.b_error is None or tab.error_order is None:
         raise ValueError("adaptive steps need a solver with an embedded error estimate")
@@ -326,7 +342,7 @@ def adaptive_step_solve(
         t, y, h, n, status = c
         h_try = jnp.minimum(h, t1 - t)
         last = h >= t1 - t
-        y1, err = rk_step(f, t, y, h_try, args, tab, with_error=True)
+        y1, err = rk_step(f, t, y, h_try, args, tab, with_error=True, rolled=rolled)
         scale = atol + rtol * jnp.maximum(jnp.abs(y), jnp.abs(y1))
         e = jnp.sqrt(jnp.mean((err / scale) ** 2))
         e = jax.lax.stop_gradient(jnp.where(jnp.all(jnp.isfinite(y1)), e, jnp.inf))
@@ -374,7 +390,7 @@ def integrate(
         if n_fixed_steps is None:
             raise ValueError("fixed-step integration needs n_fixed_steps")
         if tab is not None:
-            u1 = fixed_step_solve(model.vector_field, t0, t1, u0, params, n_fixed_steps, tab)
+            u1 = fixed_step_solve(model.vector_field, t0, t1, u0, params, n_fixed_steps, tab, rolled=options.rolled)
             status = jnp.where(jnp.all(jnp.isfinite(u1)), Status.SUCCESS, Status.NONFINITE).astype(jnp.int32)
             return jnp.where(status == Status.SUCCESS, u1, jnp.nan), status
     elif (
@@ -394,6 +410,7 @@ def integrate(
             atol=options.atol,
             max_steps=options.max_steps,
             dt0=options.dt0,
+            rolled=options.rolled,
         )
         return jnp.where(status == Status.SUCCESS, u1, jnp.nan), status
     sol = solve_between(model, params, u0, t0, t1, options=options, n_fixed_steps=n_fixed_steps)

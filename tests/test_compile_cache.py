@@ -74,7 +74,7 @@ def test_commands_turn_the_cache_on_and_flags_override(tmp_path):
     env_dir = str(tmp_path / "env")
     flag_dir = str(tmp_path / "flag")
     d, t = _cache_config([], {"FLOODJAX_CACHE_DIR": env_dir}, tmp_path)
-    assert d == env_dir and os.path.isdir(env_dir) and t == pytest.approx(0.1)
+    assert d == env_dir and os.path.isdir(env_dir) and t == 0.0
     d, _ = _cache_config(["--cache-dir", flag_dir], {"FLOODJAX_CACHE_DIR": env_dir}, tmp_path)
     assert d == flag_dir and os.path.isdir(flag_dir)
     d, _ = _cache_config(["--no-cache"], {"FLOODJAX_CACHE_DIR": env_dir}, tmp_path)
@@ -144,3 +144,22 @@ def test_continue_command_uses_the_hook():
     assert continuation_integrator(a, ship, p, {"A1": (0.0, 0.8)}).steps_per_period == 80
     a = parse(["continue", "--param", "A1", "--range", "0,0.8", "--solver", "tsit5"])
     assert continuation_integrator(a, ship, p, {"A1": (0.0, 0.8)}).steps_per_period == 60
+
+
+def test_rolled_stages_give_the_same_map_and_jacobian():
+    """IntegratorOptions(rolled=True) (the stage-looped Runge–Kutta kernels the orbit
+    command and the continuation programs use) is the same arithmetic as the unrolled
+    kernels up to the order of summation: the Poincaré map and its Jacobian agree to 1e-12
+    (round-off accumulated over a forcing period) with adaptive steps (rtol 1e-10: the step
+    sequences coincide) and with 30 fixed steps; `rolled` must be a bool."""
+    ship = fj.FloodedShip()
+    p = fj.default_params(Omega=3.5, A0=1.0, A1=0.3)
+    u = np.array([0.2, 0.05, -0.1, 0.02])
+    for base in (fj.IntegratorOptions(), fj.IntegratorOptions(steps_per_period=30)):
+        a = fj.poincare_map(ship, p, u, options=base, jacobian=True)
+        b = fj.poincare_map(ship, p, u, options=base.replace(rolled=True), jacobian=True)
+        assert int(a.status) == int(b.status) == 0
+        np.testing.assert_allclose(np.asarray(b.state), np.asarray(a.state), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(np.asarray(b.jacobian), np.asarray(a.jacobian), rtol=0, atol=1e-11)
+    with pytest.raises(TypeError, match="rolled"):
+        fj.IntegratorOptions(rolled=1)

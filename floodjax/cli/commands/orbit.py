@@ -52,7 +52,9 @@ def run(args) -> int:
 
     model, params, _ = resolve_model_and_params(args)
     guess = parse_state(model, args.u0, default=np.asarray(model.rest_state(params)))
-    opts = integrator_options(args)
+    # the stage-looped kernels: this short job is dominated by tracing and compiling
+    # (IntegratorOptions.rolled; the same arithmetic up to round-off)
+    opts = integrator_options(args).replace(rolled=True)
     progress(f"finding a period-{args.period} solution of {type(model).__name__} ...", quiet=args.json)
     orbit = find_periodic_orbit(
         model,
