@@ -20,6 +20,7 @@ iterate through them.
 from __future__ import annotations
 
 import warnings
+import weakref
 from typing import Callable, NamedTuple, Optional, Union
 
 import equinox as eqx
@@ -175,13 +176,40 @@ def _poincare_jit(model, params, u0, period, t0, options, jacobian):
     return MapResult(out, st, None)
 
 
+#: (id(model), id(params)) -> (weakref to model, weakref to params) of the last validated
+#: pairs: parameter pytrees are immutable, so one validated object stays valid
+_VALIDATED: dict = {}
+_VALIDATED_MAX = 256
+
+
+def validate_once(model, params) -> None:
+    """``model.validate(params)`` unless this very parameter object was validated for this
+    very model before (the objects are immutable; identity, checked through weak
+    references, so a new object with the same values is validated again). Traced
+    parameters are not validated (validate before compiling). This keeps the checked
+    public calls within ~0.1 ms of the compiled work when they are called in a loop."""
+    key = (id(model), id(params))
+    hit = _VALIDATED.get(key)
+    if hit is not None and hit[0]() is model and hit[1]() is params:
+        return
+    if not params_are_concrete(params):
+        return
+    model.validate(params)
+    try:
+        refs = (weakref.ref(model), weakref.ref(params))
+    except TypeError:  # pragma: no cover - objects without weak references: no caching
+        return
+    if len(_VALIDATED) >= _VALIDATED_MAX:
+        _VALIDATED.clear()
+    _VALIDATED[key] = refs
+
+
 def _prepare(model, params, u0):
     params = model.default_params() if params is None else params
     u0 = jnp.asarray(u0, dtype=jnp.float64)
-    if params_are_concrete(params):
-        model.validate(params)
-        if not isinstance(u0, jax.core.Tracer):
-            model.check_state(u0)
+    validate_once(model, params)
+    if params_are_concrete(params) and not isinstance(u0, jax.core.Tracer):
+        model.check_state(u0)
     return params, u0
 
 
@@ -208,7 +236,35 @@ def poincare_map(
     if u0 is None:
         u0 = jnp.zeros(model.n_state)
     params, u0 = _prepare(model, params, u0)
-    return _poincare_jit(model, params, u0, n, jnp.asarray(t0, jnp.float64), options, bool(jacobian))
+    return _poincare_call(model, options, n, bool(jacobian))(params, u0, np.float64(t0))
+
+
+#: (model, options, period, jacobian) -> a jax.jit of the map: dispatching a plain jitted
+#: function costs ~10 µs where equinox's filter_jit re-flattens and hashes its static
+#: arguments on every call (~1 ms measured)
+_POINCARE_CALLS: dict = {}
+
+
+def _poincare_call(model, options, period, jacobian):
+    key = (model, options, period, jacobian)
+    try:
+        f = _POINCARE_CALLS.get(key)
+    except TypeError:  # a model with array fields (unhashable): the filtered route
+        return lambda params, u0, t0: _poincare_jit(model, params, u0, period, t0, options, jacobian)
+    if f is None:
+        if len(_POINCARE_CALLS) >= 256:
+            _POINCARE_CALLS.clear()
+
+        def run(params, u0, t0):
+            T = make_map(model, period=period, t0=t0, options=options)
+            if jacobian:
+                out, jac, st = map_and_jacobian(T, u0, params)
+                return MapResult(out, st, jac)
+            out, st = T(u0, params)
+            return MapResult(out, st, None)
+
+        f = _POINCARE_CALLS[key] = jax.jit(run)
+    return f
 
 
 @eqx.filter_jit

@@ -163,3 +163,34 @@ def test_rolled_stages_give_the_same_map_and_jacobian():
         np.testing.assert_allclose(np.asarray(b.jacobian), np.asarray(a.jacobian), rtol=0, atol=1e-11)
     with pytest.raises(TypeError, match="rolled"):
         fj.IntegratorOptions(rolled=1)
+
+
+#: G¹, G¹, H¹ of the period-1 branch at Ω = 3.5, A0 = 1 with the provisional coefficients,
+#: from the engine before issue 13 (unrolled stages, 60 steps per period), which agree with
+#: AUTO-07p on the same branch to about 1e-9 (issue 13)
+PROVISIONAL_FIG12C = {"FOLD": (0.06985482553868158, 0.10086808414097545), "NEIMARK_SACKER": (0.44482053930400417,)}
+
+
+@pytest.mark.slow
+def test_readme_branch_with_the_hook_steps_keeps_the_bifurcation_values():
+    """The README's `floodjax continue` branch (period 1, A1 in [0, 0.8], Ω = 3.5, A0 = 1)
+    as the command now computes it — stage-looped programs, the hook's 30 steps per period
+    — with the provisional preset: both folds and the Neimark–Sacker point located, within
+    1e-8 of the values of the previous engine (the accuracy at which bifurcation values are
+    compared; measured differences 1e-12 to 3e-10)."""
+    from floodjax.continuation import continue_branch, iterate_map, map_system
+
+    ship = fj.FloodedShip()
+    p = fj.default_params(preset="provisional", A1=0.0, Omega=3.5, A0=1.0)
+    spp = ship.steps_per_period(p)
+    assert spp == 30
+    system = map_system(ship, options=fj.IntegratorOptions(steps_per_period=spp))
+    u0, _ = iterate_map(system, p, np.asarray(ship.rest_state(p)), 200)
+    br = continue_branch(system, p, u0, "A1", bounds={"A1": (0.0, 0.8)}, period=1)
+    found = {}
+    for sp in br.special_points:
+        assert sp.located, sp.describe()
+        found.setdefault(sp.kind.name, []).append(sp.parameters["A1"])
+    assert sorted(found) == ["FOLD", "NEIMARK_SACKER"]
+    for kind, ref in PROVISIONAL_FIG12C.items():
+        np.testing.assert_allclose(sorted(found[kind]), ref, rtol=0, atol=1e-8)

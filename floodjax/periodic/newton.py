@@ -27,7 +27,7 @@ import numpy as np
 
 from ..flow import DEFAULT_OPTIONS, IntegratorOptions
 from ..models.base import AbstractFlowModel, params_are_concrete
-from ..poincare import MapFn, _check_n, _with_status, iterate, make_map, map_and_jacobian, resolve_period
+from ..poincare import MapFn, _check_n, _with_status, iterate, make_map, map_and_jacobian, resolve_period, validate_once
 from ..poincare import orbit as map_orbit
 from ..status import Status, raise_if_failed, status_message
 from .floquet import FixedPointType, classify_multipliers, floquet_multipliers
@@ -352,8 +352,8 @@ def find_periodic_orbit(
     if u_guess is None:
         u_guess = model.rest_state(params)
     u_guess = jnp.asarray(u_guess, dtype=jnp.float64)
+    validate_once(model, params)
     if params_are_concrete(params):
-        model.validate(params)
         model.check_state(u_guess)
     if not (isinstance(n_warmup, int) and n_warmup >= 0):
         raise ValueError(f"n_warmup must be an integer >= 0, got {n_warmup!r}")

@@ -34,7 +34,6 @@ def register(sub):
     p.add_argument("--max-iterations", type=int, default=None, help="trial steps per start (overrides the file)")
     p.add_argument("--out", default="", help="write the result as JSON to this file ('' for none)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
-    p.add_argument("--no-cache", action="store_true", help="do not use the persistent compilation cache")
     add_json_argument(p)
     p.set_defaults(func=run)
 
@@ -43,7 +42,6 @@ def run(args) -> int:
     import dataclasses
 
     from ...calibration import load_calibration
-    from ...continuation import enable_compilation_cache
 
     if not args.targets.exists():
         raise CLIError(f"--targets: file not found: {args.targets}")
@@ -57,8 +55,6 @@ def run(args) -> int:
             spec = dataclasses.replace(spec, options=dataclasses.replace(spec.options, max_iterations=args.max_iterations))
         except (TypeError, ValueError) as e:
             raise CLIError(f"--max-iterations: {e}") from None
-    if not args.no_cache:
-        enable_compilation_cache()
     quiet = args.quiet
     progress(f"calibrating {', '.join(f.display for f in spec.free)} to {len(spec.targets)} target(s) "
              "(the first run compiles for a while) ...", quiet=quiet)
