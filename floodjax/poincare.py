@@ -166,14 +166,16 @@ class MapResult(NamedTuple):
     jacobian: Optional[jnp.ndarray] = None
 
 
-@eqx.filter_jit
-def _poincare_jit(model, params, u0, period, t0, options, jacobian):
+def _poincare_impl(model, params, u0, period, t0, options, jacobian):
     T = make_map(model, period=period, t0=t0, options=options)
     if jacobian:
         out, jac, st = map_and_jacobian(T, u0, params)
         return MapResult(out, st, jac)
     out, st = T(u0, params)
     return MapResult(out, st, None)
+
+
+_poincare_jit = eqx.filter_jit(_poincare_impl)
 
 
 #: (id(model), id(params)) -> (weakref to model, weakref to params) of the last validated
@@ -256,12 +258,7 @@ def _poincare_call(model, options, period, jacobian):
             _POINCARE_CALLS.clear()
 
         def run(params, u0, t0):
-            T = make_map(model, period=period, t0=t0, options=options)
-            if jacobian:
-                out, jac, st = map_and_jacobian(T, u0, params)
-                return MapResult(out, st, jac)
-            out, st = T(u0, params)
-            return MapResult(out, st, None)
+            return _poincare_impl(model, params, u0, period, t0, options, jacobian)
 
         f = _POINCARE_CALLS[key] = jax.jit(run)
     return f

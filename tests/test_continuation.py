@@ -796,13 +796,15 @@ def test_poincare_map_phase_does_not_recompile():
     """poincare_map passes t0 as an array: a new section phase reuses the compiled program
     (its jit cache does not grow), and the map still depends on t0 (a forced linear
     oscillator: two phases give two images)."""
-    from floodjax.poincare import _poincare_jit
+    from floodjax.poincare import _poincare_call
 
     m = fj.LinearOscillator()
     prm = m.default_params().replace(F0=0.3)
     opts = fj.IntegratorOptions(steps_per_period=8)
     a = fj.poincare_map(m, prm, jnp.zeros(2), t0=0.0, options=opts)
-    size = _poincare_jit._cached._cache_size()
+    compiled = _poincare_call(m, opts, 1, False)  # the cached jitted callable of this call
+    size = compiled._cache_size()
+    assert size >= 1
     b = fj.poincare_map(m, prm, jnp.zeros(2), t0=0.7, options=opts)
-    assert _poincare_jit._cached._cache_size() == size
+    assert compiled._cache_size() == size
     assert np.max(np.abs(np.asarray(a.state) - np.asarray(b.state))) > 1e-3
