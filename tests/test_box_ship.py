@@ -220,7 +220,7 @@ def test_steps_per_period_scales_with_sloshing_frequency_and_omega():
     assert m.steps_per_period(p.replace(Omega=50.0)) == 10
     with pytest.raises(ValueError, match="accuracy"):
         m.steps_per_period(p, 0.0)
-    assert fj.FloodedShip().steps_per_period(fj.default_params()) is None
+    assert fj.models.Duffing().steps_per_period(fj.models.Duffing().default_params()) is None
 
 
 def test_explain_failure_outside_validity():
@@ -240,13 +240,17 @@ def test_explain_failure_outside_validity():
 def test_cli_takes_the_models_steps_per_period():
     """``floodjax lyapunov``/``scan`` without --steps-per-period use the model's choice (the
     most over the given parameter points), an explicit value wins, and models that state
-    none keep the old default of 10."""
+    none keep the old default of 10; the flooded ship's table asks for no more than 10 at
+    Ω = 3.5 and the Lyapunov path's map accuracy 1e-6."""
     import argparse
 
     from floodjax.cli.commands.lyapunov import resolve_steps_per_period
 
     m = fj.BoxShip()
     ps = [m.default_params(Omega=3.5), m.default_params(Omega=2.0)]
-    assert resolve_steps_per_period(argparse.Namespace(steps_per_period=None), m, ps) == m.steps_per_period(ps[1])
+    from floodjax.cli.commands.lyapunov import LYAPUNOV_MAP_ACCURACY
+
+    want = max(10, m.steps_per_period(ps[1], LYAPUNOV_MAP_ACCURACY))
+    assert resolve_steps_per_period(argparse.Namespace(steps_per_period=None), m, ps) == want
     assert resolve_steps_per_period(argparse.Namespace(steps_per_period=7), m, ps) == 7
     assert resolve_steps_per_period(argparse.Namespace(steps_per_period=None), fj.FloodedShip(), [fj.default_params()]) == 10

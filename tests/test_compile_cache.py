@@ -84,20 +84,22 @@ def test_commands_turn_the_cache_on_and_flags_override(tmp_path):
 
 
 def test_steps_per_period_hook_defaults_and_table():
-    """The hook on AbstractFlowModel: 60 for a model without a table (Duffing); the flooded
+    """The hook on AbstractFlowModel: None for a model without a table (Duffing: each path
+    keeps its default); the flooded
     ship's table (continuation/system.py): 30 steps at Ω = 3.5 and 60 at Ω = 2 for the
     default accuracy 1e-9, more steps for a tighter accuracy, never fewer as Ω falls, even
     counts (the half-period map needs them); bad accuracy is a ValueError."""
     from floodjax.models.flooded_ship import ship_steps_per_period
 
     duff = fj.models.Duffing()
-    assert duff.steps_per_period(duff.default_params()) == 60
+    assert duff.steps_per_period(duff.default_params()) is None  # the path's own default (60 for continuation)
     ship = fj.FloodedShip()
     p = fj.default_params()
     assert ship.steps_per_period(p.replace(Omega=3.5)) == 30
     assert ship.steps_per_period(p.replace(Omega=2.0)) == 60
     assert ship.steps_per_period(p.replace(Omega=3.5), accuracy=1e-11) == 40  # table: 4.0e-12
     assert ship.steps_per_period(p.replace(Omega=3.5), accuracy=1e-12) == 60  # table: 1.5e-13
+    assert ship.steps_per_period(p.replace(Omega=3.5), accuracy=1e-6) == 10  # 30 (4.1e-11/1e-6)^(1/8) = 8.5
     omegas = np.linspace(0.3, 8.0, 40)
     for acc in (1e-6, 1e-9, 1e-12, 1e-16):
         n = [ship_steps_per_period(w, acc) for w in omegas]

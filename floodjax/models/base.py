@@ -384,29 +384,6 @@ class AbstractFlowModel(_AbstractModel):
         p = self.default_params()
         return jax.eval_shape(self.forcing, jnp.zeros(()), p) is not None
 
-    def steps_per_period(self, params, accuracy: float = 1e-9) -> int:
-        """Fixed Dopri8 steps per forcing period that keep the error of one period of the
-        stroboscopic map below `accuracy` (max-norm, model units) at these parameters: the
-        continuation integrator's default (``floodjax continue`` and ``floodjax curves``
-        when ``--steps-per-period`` is not given).
-
-        The default, 60, is the continuation engine's historical default
-        (:data:`floodjax.continuation.system.DEFAULT_STEPS_PER_PERIOD`). Models with a
-        measured accuracy table override it (the flooded ship:
-        :meth:`floodjax.models.flooded_ship.FloodedShip.steps_per_period`); a model whose
-        cost per step is high and whose dynamics are slow relative to its forcing should.
-
-        **Arguments**: `params` (concrete values: the forcing frequency is read from
-        them); `accuracy` > 0, the tolerated map error per forcing period.
-
-        **Returns** an integer >= 1 (even, so that the half-period symmetric map can use
-        it).
-
-        **Raises** ``ValueError`` for a non-positive or non-finite `accuracy`.
-        """
-        check_accuracy(accuracy)
-        return 60
-
     def forcing_frequency(self, params):
         """Angular frequency Ω [rad/s] of the periodic forcing (the parameter named by
         ``frequency_parameter``), or ``None`` (autonomous)."""
@@ -415,11 +392,28 @@ class AbstractFlowModel(_AbstractModel):
         return params.get(self.frequency_parameter)
 
     def steps_per_period(self, params, accuracy: float = 1e-9) -> Optional[int]:
-        """Fixed Dopri8 steps per forcing period that make one period of the flow accurate
-        to `accuracy` (max-norm error of the one-period map) at these parameters, from the
-        model's one-period accuracy check; ``None`` (this default) when the model states
-        none: each fixed-step path then keeps its own default (continuation 60, Lyapunov
-        spectra 10, scans 30 steps per period). Concrete parameters only."""
+        """Fixed Dopri8 steps per forcing period that keep the error of one period of the
+        stroboscopic map below `accuracy` (max-norm, model units) at these parameters, from
+        the model's one-period accuracy check; ``None`` (this default) when the model
+        states none: each fixed-step path then keeps its own default (continuation 60,
+        :data:`floodjax.continuation.system.DEFAULT_STEPS_PER_PERIOD`; Lyapunov spectra
+        10; scans 30 steps per period).
+
+        Who asks: ``floodjax continue`` and ``floodjax curves`` at the default `accuracy`
+        1e-9 (bifurcation values to ~1e-9); ``floodjax lyapunov`` and ``floodjax scan`` at
+        1e-6 (``floodjax.cli.commands.lyapunov.LYAPUNOV_MAP_ACCURACY``; never fewer than 10
+        steps), when ``--steps-per-period`` is not given. Overridden by the flooded ship
+        (its measured accuracy table) and the box ship (a rule from its sloshing
+        frequency).
+
+        **Arguments**: `params` (concrete values: the forcing frequency is read from
+        them); `accuracy` > 0, the tolerated map error per forcing period.
+
+        **Returns** an integer >= 1, or ``None``.
+
+        **Raises** ``ValueError`` for a non-positive or non-finite `accuracy`.
+        """
+        check_accuracy(accuracy)
         return None
 
     def explain_failure(

@@ -309,7 +309,8 @@ def ship_steps_per_period(omega: float, accuracy: float = 1e-9) -> int:
     (the error falls as Ω grows: a conservative choice; Ω < 1 uses the Ω = 1 column) and
     the fewest tabulated steps that meet `accuracy`; beyond the table, the 80-step entry
     scaled with the method's order 8 (error ∝ steps⁻⁸), rounded up to an even number.
-    E.g. 30 steps at Ω = 3.5 and 1e-9, 60 at Ω = 2."""
+    An `accuracy` coarser than the 30-step entry scales that entry down the same way.
+    E.g. 30 steps at Ω = 3.5 and 1e-9, 60 at Ω = 2; 10 at Ω = 3.5 and 1e-6."""
     from .base import check_accuracy
 
     accuracy = check_accuracy(accuracy)
@@ -318,6 +319,9 @@ def ship_steps_per_period(omega: float, accuracy: float = 1e-9) -> int:
         raise ValueError(f"the forcing frequency Omega must be positive and finite, got {omega!r}")
     cols = [w for w in sorted(MAP_ERROR_TABLE) if w <= omega]
     col = MAP_ERROR_TABLE[cols[-1] if cols else min(MAP_ERROR_TABLE)]
+    if col[30] <= accuracy:  # coarser than the table: the 30-step entry scaled down (order 8)
+        n30 = 30.0 * (col[30] / accuracy) ** (1.0 / 8.0)
+        return max(2, int(2 * math.ceil(n30 / 2.0)))
     for steps in sorted(col):
         if col[steps] <= accuracy:
             return steps

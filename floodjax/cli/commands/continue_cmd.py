@@ -83,7 +83,8 @@ def continuation_integrator(args, model=None, params=None, ranges=None):
             p = params
             if freq is not None and ranges and freq in ranges:
                 p = params.replace(**{freq: float(min(ranges[freq]))})
-            spp = int(model.steps_per_period(p))
+            asked = model.steps_per_period(p)
+            spp = int(asked) if asked is not None else DEFAULT_STEPS_PER_PERIOD
     try:
         if spp == 0:
             return IntegratorOptions(solver=solver, rtol=args.rtol, atol=args.atol)

@@ -38,18 +38,23 @@ def add_lyapunov_arguments(p, *, transient: int = 200, average: int = 500) -> No
 
 #: fixed steps per period of the Lyapunov paths for models that state no choice
 DEFAULT_LYAPUNOV_STEPS = 10
+#: the one-period map error the lyapunov and scan commands ask a model's steps-per-period
+#: hook for (exponents converge to ~1e-3 1/s over hundreds of periods, far coarser than
+#: the bifurcation values' 1e-9); never fewer than DEFAULT_LYAPUNOV_STEPS steps
+LYAPUNOV_MAP_ACCURACY = 1e-6
 
 
 def resolve_steps_per_period(args, model, params_list) -> int:
     """``--steps-per-period`` if given, else the most that ``model.steps_per_period`` asks
-    for over `params_list` (e.g. the corners of a scan grid), else 10; stored back on
+    for at LYAPUNOV_MAP_ACCURACY over `params_list` (e.g. the corners of a scan grid), at
+    least 10; stored back on
     `args` so every option built from it agrees."""
     from ...models.base import AbstractFlowModel
 
     if args.steps_per_period is None:
-        asked = [model.steps_per_period(p) for p in params_list] if isinstance(model, AbstractFlowModel) else []
-        asked = [n for n in asked if n is not None]
-        args.steps_per_period = max(asked) if asked else DEFAULT_LYAPUNOV_STEPS
+        asked = ([model.steps_per_period(p, LYAPUNOV_MAP_ACCURACY) for p in params_list]
+                 if isinstance(model, AbstractFlowModel) else [])
+        args.steps_per_period = max([DEFAULT_LYAPUNOV_STEPS, *(int(n) for n in asked if n is not None)])
     return args.steps_per_period
 
 
