@@ -264,7 +264,7 @@ def accuracy(args):
     ref = apply(1000)
     print("max one-period map error vs 1000 steps/period (A0 in {0, 1}, A1 in {0.1, 0.4, 0.8}, attractor states)")
     print("steps/period | " + " | ".join(f"Omega={w:g}" for w in omegas))
-    for spp in (30, 40, 60, 80):
+    for spp in (10, 16, 20, 30, 40, 60, 80):
         e = np.abs(apply(spp) - ref).max(axis=1).reshape(len(omegas), -1).max(axis=1)
         print(f"{spp:12d} | " + " | ".join(f"{x:.1e}" for x in e))
 

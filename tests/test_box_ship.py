@@ -241,7 +241,7 @@ def test_cli_takes_the_models_steps_per_period():
     """``floodjax lyapunov``/``scan`` without --steps-per-period use the model's choice (the
     most over the given parameter points), an explicit value wins, and models that state
     none keep the old default of 10; the flooded ship's table asks for no more than 10 at
-    Ω = 3.5 and the Lyapunov path's map accuracy 1e-6."""
+    Ω = 3.5 and the Lyapunov path's map accuracy 1e-4."""
     import argparse
 
     from floodjax.cli.commands.lyapunov import resolve_steps_per_period

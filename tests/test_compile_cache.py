@@ -97,13 +97,14 @@ def test_steps_per_period_hook_defaults_and_table():
     p = fj.default_params()
     assert ship.steps_per_period(p.replace(Omega=3.5)) == 30
     assert ship.steps_per_period(p.replace(Omega=2.0)) == 60
-    assert ship.steps_per_period(p.replace(Omega=3.5), accuracy=1e-11) == 40  # table: 4.0e-12
-    assert ship.steps_per_period(p.replace(Omega=3.5), accuracy=1e-12) == 60  # table: 1.5e-13
-    assert ship.steps_per_period(p.replace(Omega=3.5), accuracy=1e-6) == 10  # 30 (4.1e-11/1e-6)^(1/8) = 8.5
+    assert ship.steps_per_period(p.replace(Omega=3.5), accuracy=1e-11) == 60  # table: 40 -> 3.3e-11, 60 -> 1.1e-12
+    assert ship.steps_per_period(p.replace(Omega=3.5), accuracy=1e-12) == 80  # table: 80 -> 1.0e-13
+    assert ship.steps_per_period(p.replace(Omega=3.5), accuracy=1e-4) == 10  # table: 10 -> 1.2e-5
+    assert ship.steps_per_period(p.replace(Omega=2.0), accuracy=1e-4) == 16  # table: 10 -> 4.6e-4, 16 -> 7.4e-6
     omegas = np.linspace(0.3, 8.0, 40)
     for acc in (1e-6, 1e-9, 1e-12, 1e-16):
         n = [ship_steps_per_period(w, acc) for w in omegas]
-        assert all(a >= b for a, b in zip(n, n[1:])) and all(k % 2 == 0 and k >= 30 for k in n)
+        assert all(a >= b for a, b in zip(n, n[1:])) and all(k % 2 == 0 and k >= 10 for k in n)
     for bad in (0.0, -1e-9, float("nan"), float("inf"), True):
         with pytest.raises(ValueError, match="accuracy"):
             ship.steps_per_period(p, accuracy=bad)
@@ -115,7 +116,7 @@ def test_hook_steps_meet_the_accuracy_at_omega_3_5():
     """Physics check of the table's choice: one forcing period of the flooded ship at
     Ω = 3.5, A0 = 1, A1 = 0.4 from a state on the attractor, with the hook's 30 steps
     against 1000 steps (converged to round-off for Dopri8): max-norm difference below the
-    hook's accuracy 1e-9 (the table measured 4.1e-11; the margin covers other states)."""
+    hook's accuracy 1e-9 (the table measured 4.2e-10; the margin covers other states)."""
     ship = fj.FloodedShip()
     p = fj.default_params(Omega=3.5, A0=1.0, A1=0.4)
     spp = ship.steps_per_period(p)

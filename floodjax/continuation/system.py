@@ -13,20 +13,24 @@ With fixed steps the numerical map is an exactly smooth function of (u, p), so N
 converges to round-off and the test functions are smooth; with adaptive steps the step
 sequence jumps as the parameters change and the map is only piecewise smooth at the level
 of the tolerance. Accuracy of one forcing period of the flooded ship (max-norm error
-against 1000 steps per period, at attractor states for A0 ∈ {0, 1}, A1 ∈ {0.1, 0.4, 0.8},
-measured by ``benchmarks/bench_continuation.py --accuracy``):
+against 1000 steps per period, at attractor states for A0 ∈ {0, 1}, A1 ∈ {0.1, 0.4, 0.8}, the larger of the calibrated and the provisional
+coefficients; :data:`floodjax.models.flooded_ship.MAP_ERROR_TABLE`, measured as
+``benchmarks/bench_continuation.py --accuracy`` does):
 
 | steps/period | Ω = 1.0 | Ω = 1.5 | Ω = 2.0 | Ω = 3.5 | Ω ≥ 5 |
 |---|---|---|---|---|---|
-| 30 | 2.9e-6 | 1.5e-7 | 2.3e-8 | 4.1e-11 | ≤ 1.5e-12 |
-| 40 | 2.0e-7 | 1.7e-8 | 1.6e-9 | 4.0e-12 | ≤ 1.5e-13 |
-| 60 | 5.2e-9 | 6.8e-10 | 3.0e-11 | 1.5e-13 | ≤ 1e-14 |
-| 80 | 4.4e-10 | 6.9e-11 | 2.2e-12 | 1.5e-14 | round-off |
+| 10 | 1.2 | 3.3e-3 | 4.6e-4 | 1.2e-5 | ≤ 2.0e-8 |
+| 16 | 4.4e-3 | 2.3e-4 | 7.4e-6 | 1.5e-7 | ≤ 6.4e-10 |
+| 20 | 5.7e-4 | 4.3e-5 | 1.1e-6 | 1.8e-8 | ≤ 1.1e-10 |
+| 30 | 1.8e-5 | 1.4e-6 | 3.4e-8 | 4.2e-10 | ≤ 4.6e-12 |
+| 40 | 1.4e-6 | 1.2e-7 | 3.0e-9 | 3.3e-11 | ≤ 5.0e-13 |
+| 60 | 3.4e-8 | 4.2e-9 | 9.9e-11 | 1.1e-12 | ≤ 2.1e-14 |
+| 80 | 2.4e-9 | 4.1e-10 | 8.9e-12 | 1.0e-13 | round-off |
 
-60 steps keep the map error below 1e-9 over the Ω range of the paper's Figs 10–11
-(Ω ≳ 1.5 rad/s) and below 1e-12 from Ω = 3 upward, 100–1000 times below the accuracy at
-which bifurcation values are read off the figures; for Ω ≥ 3 alone, 30 steps (half the
-cost) are as good as adaptive Dopri8 at rtol 1e-10.
+60 steps keep the map error below 5e-9 over the Ω range of the paper's Figs 10–11
+(Ω ≳ 1.5 rad/s) and near 1e-12 from Ω = 3.5 upward, far below the accuracy at which
+bifurcation values are read off the figures; from Ω = 3.5, 30 steps (half the cost) keep
+it below 1e-9. ``model.steps_per_period(params, accuracy)`` reads this table.
 
 **Symmetry.** At A0 = 0 the flooded ship (and any odd forced oscillator) is invariant
 under (u, t) ↦ (−u, t + π/Ω). The stroboscopic map is then T = Q∘Q with the *half-period

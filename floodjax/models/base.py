@@ -401,7 +401,7 @@ class AbstractFlowModel(_AbstractModel):
 
         Who asks: ``floodjax continue`` and ``floodjax curves`` at the default `accuracy`
         1e-9 (bifurcation values to ~1e-9); ``floodjax lyapunov`` and ``floodjax scan`` at
-        1e-6 (``floodjax.cli.commands.lyapunov.LYAPUNOV_MAP_ACCURACY``; never fewer than 10
+        1e-4 (``floodjax.cli.commands.lyapunov.LYAPUNOV_MAP_ACCURACY``; never fewer than 10
         steps), when ``--steps-per-period`` is not given. Overridden by the flooded ship
         (its measured accuracy table) and the box ship (a rule from its sloshing
         frequency).

@@ -290,15 +290,16 @@ def wave_moment(t, p: FloodedShipParams):
 
 
 #: max-norm error of one forcing period of the stroboscopic map with fixed-step Dopri8
-#: against 1000 steps per period, at attractor states for A0 ∈ {0, 1}, A1 ∈ {0.1, 0.4, 0.8}
-#: (provisional coefficients; measured by ``benchmarks/bench_continuation.py --accuracy``,
-#: the table of :mod:`floodjax.continuation.system`): Ω [rad/s] -> {steps: error}
+#: against 1000 steps per period, at attractor states for A0 ∈ {0, 1}, A1 ∈ {0.1, 0.4, 0.8},
+#: the larger of the calibrated and the provisional coefficients (the calibrated ship's
+#: stiffer water, 7.7 rad/s, makes it the larger almost everywhere); measured 2026-12-15 as
+#: ``benchmarks/bench_continuation.py --accuracy`` does: Ω [rad/s] -> {steps: error}
 MAP_ERROR_TABLE = {
-    1.0: {30: 2.9e-6, 40: 2.0e-7, 60: 5.2e-9, 80: 4.4e-10},
-    1.5: {30: 1.5e-7, 40: 1.7e-8, 60: 6.8e-10, 80: 6.9e-11},
-    2.0: {30: 2.3e-8, 40: 1.6e-9, 60: 3.0e-11, 80: 2.2e-12},
-    3.5: {30: 4.1e-11, 40: 4.0e-12, 60: 1.5e-13, 80: 1.5e-14},
-    5.0: {30: 1.5e-12, 40: 1.5e-13, 60: 1e-14, 80: 1e-15},
+    1.0: {10: 1.2e0, 16: 4.4e-3, 20: 5.7e-4, 30: 1.8e-5, 40: 1.4e-6, 60: 3.4e-8, 80: 2.4e-9},
+    1.5: {10: 3.3e-3, 16: 2.3e-4, 20: 4.3e-5, 30: 1.4e-6, 40: 1.2e-7, 60: 4.2e-9, 80: 4.1e-10},
+    2.0: {10: 4.6e-4, 16: 7.4e-6, 20: 1.1e-6, 30: 3.4e-8, 40: 3.0e-9, 60: 9.9e-11, 80: 8.9e-12},
+    3.5: {10: 1.2e-5, 16: 1.5e-7, 20: 1.8e-8, 30: 4.2e-10, 40: 3.3e-11, 60: 1.1e-12, 80: 1.0e-13},
+    5.0: {10: 2.0e-8, 16: 6.4e-10, 20: 1.1e-10, 30: 4.6e-12, 40: 5.0e-13, 60: 2.1e-14, 80: 2.9e-15},
 }
 
 
@@ -309,8 +310,8 @@ def ship_steps_per_period(omega: float, accuracy: float = 1e-9) -> int:
     (the error falls as Ω grows: a conservative choice; Ω < 1 uses the Ω = 1 column) and
     the fewest tabulated steps that meet `accuracy`; beyond the table, the 80-step entry
     scaled with the method's order 8 (error ∝ steps⁻⁸), rounded up to an even number.
-    An `accuracy` coarser than the 30-step entry scales that entry down the same way.
-    E.g. 30 steps at Ω = 3.5 and 1e-9, 60 at Ω = 2; 10 at Ω = 3.5 and 1e-6."""
+    Never fewer than 10 steps. E.g. 30 steps at Ω = 3.5 and 1e-9, 60 at Ω = 2; 10 at Ω = 3.5
+    and 1e-4 (the Lyapunov commands' accuracy), 16 at Ω = 2."""
     from .base import check_accuracy
 
     accuracy = check_accuracy(accuracy)
@@ -319,9 +320,6 @@ def ship_steps_per_period(omega: float, accuracy: float = 1e-9) -> int:
         raise ValueError(f"the forcing frequency Omega must be positive and finite, got {omega!r}")
     cols = [w for w in sorted(MAP_ERROR_TABLE) if w <= omega]
     col = MAP_ERROR_TABLE[cols[-1] if cols else min(MAP_ERROR_TABLE)]
-    if col[30] <= accuracy:  # coarser than the table: the 30-step entry scaled down (order 8)
-        n30 = 30.0 * (col[30] / accuracy) ** (1.0 / 8.0)
-        return max(2, int(2 * math.ceil(n30 / 2.0)))
     for steps in sorted(col):
         if col[steps] <= accuracy:
             return steps

@@ -39,9 +39,10 @@ def add_lyapunov_arguments(p, *, transient: int = 200, average: int = 500) -> No
 #: fixed steps per period of the Lyapunov paths for models that state no choice
 DEFAULT_LYAPUNOV_STEPS = 10
 #: the one-period map error the lyapunov and scan commands ask a model's steps-per-period
-#: hook for (exponents converge to ~1e-3 1/s over hundreds of periods, far coarser than
-#: the bifurcation values' 1e-9); never fewer than DEFAULT_LYAPUNOV_STEPS steps
-LYAPUNOV_MAP_ACCURACY = 1e-6
+#: hook for: the error of the long-standing default, 10 Dopri8 steps at Ω = 3.5 (1.2e-5), with
+#: room; exponents converge to ~1e-3 1/s over hundreds of periods, far coarser than the
+#: bifurcation values' 1e-9. Never fewer than DEFAULT_LYAPUNOV_STEPS steps
+LYAPUNOV_MAP_ACCURACY = 1e-4
 
 
 def resolve_steps_per_period(args, model, params_list) -> int:
