@@ -80,8 +80,10 @@ class IntegratorOptions(eqx.Module):
             raise TypeError(f"solver must be a diffrax solver, got {type(self.solver).__name__}")
         for name in ("rtol", "atol"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a positive finite number, got {v!r}")
+            # a tolerance of 1 or more (in state units for atol) controls nothing: the
+            # solver would take huge steps and report success on garbage
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v < 1):
+                raise ValueError(f"{name} must be a number in (0, 1), got {v!r}")
         if not (isinstance(self.max_steps, int) and self.max_steps >= 1):
             raise ValueError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
         if self.steps_per_period is not None and not (
@@ -90,8 +92,8 @@ class IntegratorOptions(eqx.Module):
             raise ValueError(
                 f"steps_per_period must be None or an integer >= 1, got {self.steps_per_period!r}"
             )
-        if self.dt0 is not None and not (self.dt0 > 0):
-            raise ValueError(f"dt0 must be None or > 0, got {self.dt0!r}")
+        if self.dt0 is not None and not (isinstance(self.dt0, (int, float)) and 0 < self.dt0 < math.inf):
+            raise ValueError(f"dt0 must be None or a finite number > 0, got {self.dt0!r}")
 
     @property
     def fixed(self) -> bool:
@@ -104,6 +106,29 @@ class IntegratorOptions(eqx.Module):
 
 
 DEFAULT_OPTIONS = IntegratorOptions()
+
+
+#: largest |t0| [s] accepted for a section phase or a start time: beyond it, float64 no
+#: longer resolves a forcing period to 1e-10 s (t0 + T would round)
+MAX_ABS_T0 = 1e6
+
+
+def check_time(value, name: str = "t0"):
+    """Check a concrete start time / section phase: a real finite number with
+    |value| <= :data:`MAX_ABS_T0` (a traced value under ``jit`` is passed through).
+
+    **Raises** ``TypeError`` for a non-number, ``ValueError`` for NaN, ±inf or a value
+    too large for float64 to resolve the forcing period."""
+    if isinstance(value, jax.core.Tracer):
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating, np.ndarray, jax.Array)):
+        raise TypeError(f"{name} must be a number [s], got {type(value).__name__}")
+    a = np.asarray(value)
+    if a.ndim == 0 and not (a.dtype.kind in "iuf"):
+        raise TypeError(f"{name} must be a real number [s], got dtype {a.dtype}")
+    if a.dtype.kind in "iuf" and not np.all(np.isfinite(a) & (np.abs(a) <= MAX_ABS_T0)):
+        raise ValueError(f"{name} must be finite with |{name}| <= {MAX_ABS_T0:g} s, got {value!r}")
+    return value
 
 
 def forcing_period(model: AbstractFlowModel, params: AbstractParams):
@@ -537,9 +562,12 @@ def simulate(
         model.check_state(u0)
     if (t1 is None) == (n_periods is None):
         raise ValueError("give exactly one of t1 and n_periods")
+    check_time(t0, "t0")
     if n_periods is not None:
-        if not (n_periods > 0):
-            raise ValueError(f"n_periods must be > 0, got {n_periods!r}")
+        if isinstance(n_periods, bool) or not isinstance(n_periods, (int, float, np.integer, np.floating)):
+            raise TypeError(f"n_periods must be a number, got {type(n_periods).__name__}")
+        if not (0 < n_periods < math.inf):
+            raise ValueError(f"n_periods must be a finite number > 0, got {n_periods!r}")
         period = float(forcing_period(model, params))
         t1 = t0 + n_periods * period
     t0f, t1f = float(t0), float(t1)

@@ -27,7 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .flow import DEFAULT_OPTIONS, IntegratorOptions, diffrax_status, forcing_period, integrate, solve_between
+from .flow import DEFAULT_OPTIONS, IntegratorOptions, check_time, diffrax_status, forcing_period, integrate, solve_between
 from .models.base import AbstractFlowModel, AbstractMapModel, AbstractParams, params_are_concrete
 from .status import Status
 
@@ -205,6 +205,7 @@ def poincare_map(
     under ``jit`` and ``vmap`` (over ``u0`` and/or ``params``).
     """
     n = resolve_period(period, n_periods, "n_periods", "poincare_map")
+    check_time(t0, "t0")
     if u0 is None:
         u0 = jnp.zeros(model.n_state)
     params, u0 = _prepare(model, params, u0)
@@ -267,6 +268,7 @@ def stroboscopic_samples(
         u0 = jnp.zeros(model.n_state)
     params, u0 = _prepare(model, params, u0)
     forcing_period(model, model.default_params())  # ValueError for an autonomous model, before compiling
+    check_time(t0, "t0")
     from .flow import explicit_tableau
     from .lyapunov.lanes import make_lane_integrator  # (imported here: floodjax.lyapunov imports this module's users)
 

@@ -56,6 +56,20 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"floodjax {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except FileNotFoundError as e:
+        # a missing input file is a usage error like a bad option value
+        print(f"floodjax {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except (OSError, RuntimeError) as e:
+        # the output directory is in use (floodjax.io.LockError), a write failed (a full
+        # disk: floodjax.io.WriteError says what is intact), a failure with throw=True
+        # (FloodjaxError): a message, exit code 1, no traceback unless FLOODJAX_DEBUG
+        import os
+
+        if os.environ.get("FLOODJAX_DEBUG"):
+            raise
+        print(f"floodjax {args.command}: error: {e}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"floodjax {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -40,7 +40,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-from ..io import load_npz, save_npz, to_jsonable
+from ..io import FileFormatError, load_npz, save_npz, to_jsonable
 from ..periodic.floquet import FixedPointType, classify_multipliers
 from ..status import OK_STATUSES, Status
 from .kinds import BifurcationKind, Criticality
@@ -295,7 +295,39 @@ class _Result:
         foreign file). The result has ``system=None``: give the map again to continue from
         it (see the module docstring)."""
         meta, arrays = load_npz(path, format=cls._format, max_version=FORMAT_VERSION, required=("values", "states"))
-        return cls._from(meta, arrays)
+        return _decode(path, cls, meta, arrays)
+
+
+#: per-point arrays whose first axis is the point along a branch or curve
+_PER_POINT = ("values", "states", "multipliers", "residuals", "tangents", "arclength", "n_unstable", "inverse_type",
+              "stable", "tests", "monitors", "angles_deg", "jacobians")
+
+
+def _check_points(path, obj, where: str = "") -> None:
+    n = len(obj.values)
+    for name in _PER_POINT:
+        a = getattr(obj, name, None)
+        if a is not None and np.ndim(a) >= 1 and np.shape(a)[0] != n:
+            raise FileFormatError(path, f"{where}array {name!r} has {np.shape(a)[0]} points where 'values' has {n} "
+                                  "(a damaged or inconsistent file)")
+
+
+def _decode(path, cls, meta, arrays):
+    """``cls._from(meta, arrays)`` with a file whose metadata or arrays do not fit (missing
+    keys, wrong types, inconsistent lengths) reported as a FileFormatError naming it."""
+    try:
+        obj = cls._from(meta, arrays)
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as e:
+        raise FileFormatError(path, f"has incomplete or inconsistent {cls.__name__} content "
+                              f"({type(e).__name__}: {e}); a damaged or foreign file") from None
+    if isinstance(obj, BifurcationSet):
+        for i, c in enumerate(obj.curves):
+            _check_points(path, c, f"curve {i}: ")
+        for j, b in enumerate(obj.branches):
+            _check_points(path, b, f"branch {j}: ")
+    else:
+        _check_points(path, obj)
+    return obj
 
 
 def _common_metadata(r) -> dict:
@@ -635,7 +667,7 @@ class BifurcationSet:
     @classmethod
     def load(cls, path) -> "BifurcationSet":
         meta, f = load_npz(path, format=cls._format, max_version=FORMAT_VERSION)
-        return cls._from(meta, f)
+        return _decode(path, cls, meta, f)
 
     @classmethod
     def _from(cls, meta, f) -> "BifurcationSet":
@@ -665,5 +697,5 @@ def load_result(path):
     """Load a :class:`Branch`, a :class:`BifurcationCurve` or a :class:`BifurcationSet`
     from its ``.npz`` file (``FileFormatError`` for a damaged or foreign file)."""
     meta, arrays = load_npz(path, format=tuple(_FORMATS), max_version=FORMAT_VERSION)
-    return _FORMATS[meta["format"]]._from(meta, arrays)
+    return _decode(path, _FORMATS[meta["format"]], meta, arrays)
 

@@ -11,10 +11,13 @@ chunks and manifests, fitted models) goes through this package, so that
   full disk leaves the previous file intact and raises :class:`WriteError` saying so;
 - a read checks what it reads: a damaged, truncated or foreign file raises
   :class:`FileFormatError` naming the file and what is wrong (never a ``zipfile`` or
-  ``json`` traceback), so resumable work can recompute the damaged piece.
+  ``json`` traceback), so resumable work can recompute the damaged piece;
+- an output directory is locked while a process writes it (:func:`lock_directory`: a
+  second process refuses or waits; the lock of a killed process is taken over).
 """
 
 from .jsonsafe import dumps, to_jsonable
+from .lock import DirectoryLock, LockError, lock_directory
 from .npz import (
     FileFormatError,
     WriteError,
@@ -26,11 +29,14 @@ from .npz import (
 )
 
 __all__ = [
+    "DirectoryLock",
     "FileFormatError",
+    "LockError",
     "WriteError",
     "atomic_write_bytes",
     "dumps",
     "load_npz",
+    "lock_directory",
     "read_json",
     "save_npz",
     "to_jsonable",

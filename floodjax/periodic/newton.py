@@ -25,7 +25,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..flow import DEFAULT_OPTIONS, IntegratorOptions
+from ..flow import DEFAULT_OPTIONS, IntegratorOptions, check_time
 from ..models.base import AbstractFlowModel, params_are_concrete
 from ..poincare import MapFn, _check_n, _with_status, iterate, make_map, map_and_jacobian, resolve_period
 from ..poincare import orbit as map_orbit
@@ -305,12 +305,13 @@ def _newton_arrays(tol, max_iter, max_step):
 
 
 def _check_newton_args(tol, max_iter, max_step):
-    if not (tol > 0):
-        raise ValueError(f"tol must be > 0, got {tol!r}")
-    if not (isinstance(max_iter, int) and max_iter >= 1):
+    for name, v in (("tol", tol), ("max_step", max_step)):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise TypeError(f"{name} must be a number, got {type(v).__name__}")
+        if not (0 < v < math.inf):
+            raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+    if isinstance(max_iter, bool) or not (isinstance(max_iter, (int, np.integer)) and max_iter >= 1):
         raise ValueError(f"max_iter must be an integer >= 1, got {max_iter!r}")
-    if not (max_step > 0):
-        raise ValueError(f"max_step must be > 0, got {max_step!r}")
 
 
 def find_periodic_orbit(
@@ -348,6 +349,7 @@ def find_periodic_orbit(
     """
     N = _check_n(period)
     _check_newton_args(tol, max_iter, max_step)
+    check_time(t0, "t0")
     params = model.default_params() if params is None else params
     if u_guess is None:
         u_guess = model.rest_state(params)

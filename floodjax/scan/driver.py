@@ -250,6 +250,7 @@ def parameter_scan(
     callback: Optional[Callable[[dict], None]] = None,
     devices: Optional[Sequence] = None,
     throw: bool = False,
+    lock_wait: float = 0.0,
 ) -> ScanResult:
     """Evaluate a per-point quantity over a parameter grid or a batch of parameter sets.
 
@@ -285,13 +286,19 @@ def parameter_scan(
       ``jax.devices()`` after ``jax.distributed.initialize()`` for all hosts).
     - `throw`: raise :class:`~floodjax.status.FloodjaxError` after the scan (saved and
       complete) if any point failed, naming how many and the first one.
+    - `lock_wait`: with `path`, seconds to wait when another process is writing the
+      same directory (its lock file ``floodjax.lock``; 0: refuse at once,
+      ``math.inf``: wait). A lock left by a killed process is taken over with a
+      ``RuntimeWarning`` (:func:`floodjax.io.lock_directory`).
 
     **Returns** a :class:`~floodjax.scan.ScanResult`.
 
     **Raises** ``ValueError``/``TypeError`` for bad input (unknown parameter names,
-    values out of range, a different scan already at `path`) and
+    values out of range, a different scan already at `path`),
     :class:`~floodjax.io.FileFormatError` (a damaged manifest at `path`, or a scan of
-    another format version there), before compiling.
+    another format version there) and :class:`~floodjax.io.LockError` (another live
+    process writes `path`), before compiling; :class:`~floodjax.io.WriteError` when a
+    chunk cannot be written (a full disk: the chunks saved before are intact).
     """
     if not isinstance(model, (AbstractFlowModel, AbstractMapModel)):
         raise TypeError(f"model must be a floodjax model, got {type(model).__name__}")
@@ -316,44 +323,49 @@ def parameter_scan(
     chunks = _Chunks(layout, pts, u0_shared, u0_all, outputs, make_mesh(devices) if len(devices) > 1 else None)
     done, damaged = {}, []
     if path is not None:
-        store = ChunkStore.open(path, manifest, layout, outputs, overwrite=overwrite, writer=is_writer())
+        store = ChunkStore.open(path, manifest, layout, outputs, overwrite=overwrite, writer=is_writer(),
+                                lock_wait=lock_wait)
         manifest = store.manifest
-        if resume and not overwrite:
+    try:
+        if store is not None and resume and not overwrite:
             done, damaged = store.finished_chunks()
-    for c, data in done.items():
-        chunks.put(c, data)
-    skip = agree_on_done(set(done), layout.n_chunks)
+        for c, data in done.items():
+            chunks.put(c, data)
+        skip = agree_on_done(set(done), layout.n_chunks)
 
-    kernel = _Kernel(model, quantity)
-    bar = _Progress(N, progress and is_writer())
-    done_points = sum(layout.bounds(c)[1] - layout.bounds(c)[0] for c in skip)
-    t_start = time.perf_counter()
-    computed = 0
-    bar.update(done_points, 0, 0.0)
-    for c in range(layout.n_chunks):
-        if c in skip:
-            continue
-        data = chunks.collect(c, _run_kernel(kernel, *chunks.inputs(c, base)))
-        if store is not None:
-            store.save_chunk(c, data)
-        lo, hi = layout.bounds(c)
-        done_points += hi - lo
-        computed += hi - lo
+        kernel = _Kernel(model, quantity)
+        bar = _Progress(N, progress and is_writer())
+        done_points = sum(layout.bounds(c)[1] - layout.bounds(c)[0] for c in skip)
+        t_start = time.perf_counter()
+        computed = 0
+        bar.update(done_points, 0, 0.0)
+        for c in range(layout.n_chunks):
+            if c in skip:
+                continue
+            data = chunks.collect(c, _run_kernel(kernel, *chunks.inputs(c, base)))
+            if store is not None:
+                store.save_chunk(c, data)
+            lo, hi = layout.bounds(c)
+            done_points += hi - lo
+            computed += hi - lo
+            elapsed = time.perf_counter() - t_start
+            bar.update(done_points, computed, elapsed)
+            if callback is not None:
+                callback({"chunk": c, "n_chunks": layout.n_chunks, "done_points": done_points, "n_points": N,
+                          "elapsed_s": elapsed})
         elapsed = time.perf_counter() - t_start
-        bar.update(done_points, computed, elapsed)
-        if callback is not None:
-            callback({"chunk": c, "n_chunks": layout.n_chunks, "done_points": done_points, "n_points": N,
-                      "elapsed_s": elapsed})
-    elapsed = time.perf_counter() - t_start
-    pps = computed / elapsed if elapsed > 0 and computed else None
-    manifest = dict(manifest, timing={"computed_points": computed, "elapsed_s": elapsed, "points_per_s": pps,
-                                      "devices": [str(d) for d in devices]})
-    stats = {"wall_time_s": elapsed, "n_points": N, "computed_points": computed, "n_chunks": layout.n_chunks,
-             "points_per_s": pps, "n_steps_per_point": quantity.n_steps(model),
-             "devices": [str(d) for d in devices], "damaged_chunks": damaged}
-    res = assemble(chunks.results, chunks.status, shape, axes, pts, manifest, path, stats)
-    if store is not None:
-        store.finish(res)
+        pps = computed / elapsed if elapsed > 0 and computed else None
+        manifest = dict(manifest, timing={"computed_points": computed, "elapsed_s": elapsed, "points_per_s": pps,
+                                          "devices": [str(d) for d in devices]})
+        stats = {"wall_time_s": elapsed, "n_points": N, "computed_points": computed, "n_chunks": layout.n_chunks,
+                 "points_per_s": pps, "n_steps_per_point": quantity.n_steps(model),
+                 "devices": [str(d) for d in devices], "damaged_chunks": damaged}
+        res = assemble(chunks.results, chunks.status, shape, axes, pts, manifest, path, stats)
+        if store is not None:
+            store.finish(res)
+    finally:
+        if store is not None:
+            store.close()
     if throw:
         _raise_on_failures(res, model)
     return res

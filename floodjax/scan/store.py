@@ -5,7 +5,10 @@
 - ``chunks/chunk_NNNNN.npz``: each finished chunk (``index``, ``status`` and the outputs
   of its points, with the fingerprint and the chunk number as metadata), written the
   moment it is done (:func:`floodjax.io.save_npz`: atomic and durable);
-- ``result.npz``: the assembled result (:meth:`ScanResult.save`).
+- ``result.npz``: the assembled result (:meth:`ScanResult.save`);
+- ``floodjax.lock`` while a process writes the scan (:func:`floodjax.io.lock_directory`:
+  a second process on the same directory refuses, or waits with ``lock_wait``; the lock
+  of a killed process is taken over with a warning).
 
 Every file is plain numpy/JSON. Reads are validated (:func:`floodjax.io.load_npz`): a
 damaged, truncated or foreign chunk is reported with a warning and computed again (when
@@ -22,7 +25,7 @@ from typing import NamedTuple, Union
 
 import numpy as np
 
-from ..io import FileFormatError, load_npz, read_json, save_npz, write_json
+from ..io import FileFormatError, WriteError, load_npz, lock_directory, read_json, save_npz, write_json
 from ..status import Status
 from .result import CHUNK_FORMAT, FORMAT, FORMAT_VERSION, ScanResult, assemble
 
@@ -62,7 +65,44 @@ def read_manifest(path: Path) -> dict:
     manifest = read_json(mfile, format=FORMAT)
     if manifest.get("version") != FORMAT_VERSION:
         raise FileFormatError(mfile, _version_problem(manifest.get("version")))
+    problem = _manifest_problem(manifest)
+    if problem:
+        raise FileFormatError(mfile, f"is damaged or incomplete: {problem}")
     return manifest
+
+
+def _is_count(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= 1
+
+
+def _manifest_problem(m: dict) -> str:
+    """What is wrong with the layout entries of a manifest ('' when nothing)."""
+    if not isinstance(m.get("fingerprint"), str):
+        return "no fingerprint"
+    for k in ("n_points", "chunk_size", "n_chunks"):
+        if not _is_count(m.get(k)):
+            return f"{k!r} is {m.get(k)!r}, not an integer >= 1"
+    if m["n_chunks"] != -(-m["n_points"] // m["chunk_size"]):
+        return f"n_chunks {m['n_chunks']} does not fit n_points {m['n_points']} in chunks of {m['chunk_size']}"
+    shape = m.get("shape")
+    if not (isinstance(shape, list) and shape and all(_is_count(v) for v in shape)
+            and int(np.prod(shape)) == m["n_points"]):
+        return f"shape {shape!r} does not hold n_points {m['n_points']}"
+    outs = m.get("outputs")
+    if not (isinstance(outs, dict) and outs
+            and all(isinstance(v, list) and all(_is_count(d) for d in v) for v in outs.values())):
+        return f"outputs {outs!r} are not a {{name: shape}} table"
+    grid, pts = m.get("grid"), m.get("points")
+    if grid is not None:
+        if not (isinstance(grid, list) and len(grid) == 2
+                and all(isinstance(a, dict) and isinstance(a.get("name"), str) and isinstance(a.get("values"), list)
+                        for a in grid)
+                and [len(a["values"]) for a in grid] == list(shape)):
+            return "the grid axes do not match the shape"
+    elif not (isinstance(pts, dict) and pts and all(isinstance(v, list) and len(v) == m["n_points"]
+                                                     for v in pts.values())):
+        return "neither grid axes nor a points table of n_points entries"
+    return ""
 
 
 def _chunk_file(path: Path, c: int) -> Path:
@@ -109,22 +149,36 @@ class ChunkStore:
     """The files of one saved scan (see the module docstring). Only the writer process
     (process 0) writes; every process reads the same directory."""
 
-    def __init__(self, path: Path, manifest: dict, layout: ChunkLayout, outputs: dict, writer: bool):
+    def __init__(self, path: Path, manifest: dict, layout: ChunkLayout, outputs: dict, writer: bool, lock=None):
         self.path = Path(path)
         self.manifest = manifest
         self.layout = layout
         self.outputs = outputs
         self.writer = writer
+        self.lock = lock
 
     @classmethod
     def open(cls, path, manifest: dict, layout: ChunkLayout, outputs: dict, *, overwrite: bool,
-             writer: bool) -> "ChunkStore":
-        """Open (or create) the scan directory `path` for the scan `manifest`.
+             writer: bool, lock_wait: float = 0.0) -> "ChunkStore":
+        """Open (or create) the scan directory `path` for the scan `manifest`; the writer
+        locks it first (:func:`floodjax.io.lock_directory`, waiting up to `lock_wait`
+        seconds for another process's lock). Call :meth:`close` when done.
 
-        **Raises** ``ValueError`` when `path` holds a different scan and
+        **Raises** :class:`~floodjax.io.LockError` when another live process writes
+        `path`; ``ValueError`` when `path` holds a different scan and
         :class:`~floodjax.io.FileFormatError` when it holds a damaged manifest or one of
         another format version, unless `overwrite`, which removes the old scan."""
         path = Path(path)
+        lock = lock_directory(path, wait=lock_wait) if writer else None
+        try:
+            return cls._open(path, manifest, layout, outputs, overwrite=overwrite, writer=writer, lock=lock)
+        except BaseException:
+            if lock is not None:
+                lock.release()
+            raise
+
+    @classmethod
+    def _open(cls, path, manifest, layout, outputs, *, overwrite, writer, lock) -> "ChunkStore":
         mfile = path / "manifest.json"
         if mfile.exists() and not overwrite:
             old = read_manifest(path)
@@ -138,7 +192,7 @@ class ChunkStore:
             shutil.rmtree(path / "chunks", ignore_errors=True)
             for f in ("result.npz", "manifest.json"):
                 (path / f).unlink(missing_ok=True)
-        store = cls(path, manifest, layout, outputs, writer)
+        store = cls(path, manifest, layout, outputs, writer, lock)
         if writer:
             (path / "chunks").mkdir(parents=True, exist_ok=True)
             write_json(mfile, manifest)
@@ -150,16 +204,30 @@ class ChunkStore:
         return _read_chunks(self.path, self.manifest, self.layout, self.outputs, "computing it again")
 
     def save_chunk(self, c: int, data: dict) -> None:
-        """Write chunk `c` (atomic and durable)."""
+        """Write chunk `c` (atomic and durable) and refresh the lock.
+
+        **Raises** :class:`~floodjax.io.WriteError` (e.g. a full disk), saying that the
+        chunks written before are intact and that a rerun resumes from them."""
         if self.writer:
-            save_npz(_chunk_file(self.path, c), data, {"fingerprint": self.manifest["fingerprint"], "chunk": c},
-                     format=CHUNK_FORMAT, version=FORMAT_VERSION)
+            try:
+                save_npz(_chunk_file(self.path, c), data, {"fingerprint": self.manifest["fingerprint"], "chunk": c},
+                         format=CHUNK_FORMAT, version=FORMAT_VERSION)
+            except WriteError as e:
+                raise WriteError(e.errno, f"scan chunk {c} was not saved: {e.strerror}. The chunks saved before "
+                                 f"are intact; rerunning the same scan resumes from them") from e
+            if self.lock is not None:
+                self.lock.refresh()
 
     def finish(self, result: ScanResult) -> None:
         """Write the final manifest (with the timings) and ``result.npz``."""
         if self.writer:
             write_json(self.path / "manifest.json", result.manifest)
             result.save(self.path / "result.npz")
+
+    def close(self) -> None:
+        """Release the directory lock (safe to call twice)."""
+        if self.lock is not None:
+            self.lock.release()
 
 
 # ============================================================================ loading

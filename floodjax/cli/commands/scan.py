@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import math
 from pathlib import Path
 
@@ -27,6 +28,17 @@ def _axis(text: str, flag: str):
         name, deg = name[:-4], True
     vals = np.linspace(a, b, num)
     return name, (np.radians(vals) if deg else vals)
+
+
+def _seconds(text: str) -> float:
+    """argparse type of --wait: a number of seconds >= 0 or 'inf'."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds >= 0 or 'inf', got {text!r}") from None
+    if math.isnan(v) or v < 0:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds >= 0 or 'inf', got {text!r}")
+    return v
 
 
 def register(sub):
@@ -55,8 +67,13 @@ def register(sub):
     p.add_argument("--chunk-size", type=int, default=None,
                    help="points per compiled batch (default: 256 per CPU device, 16384 per accelerator)")
     p.add_argument("--out", type=Path, default=Path("floodjax_scan"), help="output directory (default floodjax_scan)")
-    p.add_argument("--plot", type=Path, default=None, help="heat-map PNG (default OUT/heatmap.png; '' for none)")
+    p.add_argument("--plot", default=None,
+                   help="heat-map PNG (default OUT/heatmap.png; '' for none)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing, different scan in --out")
+    p.add_argument("--wait", type=_seconds, default=0.0, metavar="SECONDS",
+                   help="when another process is writing --out (its lock file floodjax.lock), wait up to SECONDS "
+                   "for it ('inf': no limit) instead of stopping at once (default 0). The lock of a killed "
+                   "process is taken over automatically")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_json_argument(p)
     p.set_defaults(func=run)
@@ -111,12 +128,12 @@ def run(args) -> int:
              f"for {args.quantity} into {args.out} ...", quiet=quiet)
     try:
         res = parameter_scan(model, params, x=x, y=y, quantity=quantity, chunk_size=args.chunk_size, path=args.out,
-                             overwrite=args.overwrite, progress=not quiet)
+                             overwrite=args.overwrite, progress=not quiet, lock_wait=args.wait)
     except FileFormatError as e:
         raise CLIError(str(e)) from None
     fig = None
-    plot = args.plot if args.plot is not None else args.out / "heatmap.png"
-    if str(plot):
+    plot = args.out / "heatmap.png" if args.plot is None else (Path(args.plot) if args.plot else None)
+    if plot is not None:
         from ...plotting.lyapunov import plot_scan_heatmap
 
         ax = plot_scan_heatmap(res, title=f"{type(model).__name__}: {args.quantity}")
