@@ -30,6 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import ArrayLike
 
+from .flow import MAX_ABS_T0
 from .lyapunov.flow_kernel import default_state, lyapunov_spectrum
 from .lyapunov.lanes import LaneIntegrator, batch_size, make_lane_integrator
 from .lyapunov.options import LyapunovOptions, check_explicit_solver, check_ints
@@ -93,8 +94,9 @@ class SweepOptions(eqx.Module):
             )
         check_ints(self, (("n_transient", 0), ("n_samples", 1), ("steps_per_period", 1)))
         check_explicit_solver(self.solver)
-        if not (isinstance(self.t0, (int, float, np.floating)) and math.isfinite(self.t0)):
-            raise ValueError(f"t0 must be a finite number, got {self.t0!r}")
+        if not (isinstance(self.t0, (int, float, np.floating)) and not isinstance(self.t0, bool)
+                and math.isfinite(self.t0) and abs(self.t0) <= MAX_ABS_T0):
+            raise ValueError(f"t0 must be a finite number with |t0| <= {MAX_ABS_T0:g} s, got {self.t0!r}")
         if not isinstance(self.restart_on_failure, bool):
             raise TypeError(f"restart_on_failure must be True or False, got {self.restart_on_failure!r}")
         if not (isinstance(self.max_abs_state, (int, float, np.floating)) and self.max_abs_state > 0):

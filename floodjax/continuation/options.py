@@ -71,12 +71,15 @@ class ContinuationOptions(eqx.Module):
     def __check_init__(self):
         for name in ("ds", "ds_min", "ds_max", "tol", "locate_tol", "max_turn_deg", "max_norm"):
             _positive(name, getattr(self, name))
+        for name in ("tol", "locate_tol"):  # a tolerance of 1 or more accepts any point: garbage "converged"
+            if not getattr(self, name) < 1:
+                raise ValueError(f"{name} must be < 1, got {getattr(self, name)!r}")
         if not (self.ds_min <= self.ds <= self.ds_max):
             raise ValueError(
                 f"need ds_min <= ds <= ds_max, got ds_min={self.ds_min!r}, ds={self.ds!r}, ds_max={self.ds_max!r}"
             )
-        if not (isinstance(self.step_increase, (int, float)) and self.step_increase >= 1.0):
-            raise ValueError(f"step_increase must be >= 1, got {self.step_increase!r}")
+        if not (isinstance(self.step_increase, (int, float)) and 1.0 <= self.step_increase < math.inf):
+            raise ValueError(f"step_increase must be a finite number >= 1, got {self.step_increase!r}")
         if not (isinstance(self.step_decrease, (int, float)) and 0.0 < self.step_decrease < 1.0):
             raise ValueError(f"step_decrease must be in (0, 1), got {self.step_decrease!r}")
         if not self.max_turn_deg < 180.0:

@@ -174,8 +174,8 @@ class DecayFitOptions(eqx.Module):
             raise ValueError(f"n_sub must be an integer >= 1, a tuple of them (one per record) or None, got {ns!r}")
         for name in ("rtol", "atol"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a positive finite number, got {v!r}")
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and 0 < v < 1):
+                raise ValueError(f"{name} must be a number in (0, 1), got {v!r}")
         if not isinstance(self.lm, LevenbergMarquardtOptions):
             raise TypeError(f"lm must be a LevenbergMarquardtOptions, got {type(self.lm).__name__}")
         if self.fit_release is not None and not (

@@ -14,7 +14,7 @@ import diffrax
 import equinox as eqx
 import numpy as np
 
-from ..flow import explicit_tableau
+from ..flow import MAX_ABS_T0, explicit_tableau
 
 __all__ = ["ForcingTable", "LyapunovOptions", "MapLyapunovOptions", "history_blocks"]
 
@@ -145,8 +145,8 @@ class LyapunovOptions(eqx.Module):
         _check_positive(self, "interval")
         _check_positive(self, "max_abs_state")
         if not (isinstance(self.t0, (int, float, np.floating, np.integer)) and not isinstance(self.t0, bool)
-                and math.isfinite(self.t0)):
-            raise ValueError(f"t0 must be a finite number, got {self.t0!r}")
+                and math.isfinite(self.t0) and abs(self.t0) <= MAX_ABS_T0):
+            raise ValueError(f"t0 must be a finite number with |t0| <= {MAX_ABS_T0:g} s, got {self.t0!r}")
         if not isinstance(self.divergence, bool):
             raise TypeError(f"divergence must be True or False, got {self.divergence!r}")
         if not isinstance(self.forcing_table, ForcingTable):

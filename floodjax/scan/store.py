@@ -145,6 +145,16 @@ def _read_chunks(path: Path, manifest: dict, layout: ChunkLayout, outputs: dict,
     return done, damaged
 
 
+def _remove_partial_writes(path: Path) -> None:
+    """Remove the temporary files of writes that never finished (``.NAME.PID.tmp`` of
+    :func:`floodjax.io.atomic_write_bytes`, left by a killed process). Called with the
+    directory lock held, so no live writer owns them."""
+    for folder in (path, path / "chunks"):
+        for f in folder.glob(".*.tmp") if folder.is_dir() else ():
+            if f.name.startswith((".manifest.json.", ".result.npz.", ".chunk_")):
+                f.unlink(missing_ok=True)
+
+
 class ChunkStore:
     """The files of one saved scan (see the module docstring). Only the writer process
     (process 0) writes; every process reads the same directory."""
@@ -180,6 +190,8 @@ class ChunkStore:
     @classmethod
     def _open(cls, path, manifest, layout, outputs, *, overwrite, writer, lock) -> "ChunkStore":
         mfile = path / "manifest.json"
+        if writer:
+            _remove_partial_writes(path)
         if mfile.exists() and not overwrite:
             old = read_manifest(path)
             if old.get("fingerprint") != manifest["fingerprint"]:

@@ -68,8 +68,8 @@ class LevenbergMarquardtOptions(eqx.Module):
     mu0: float = 1e-3
 
     def __check_init__(self):
-        if not (isinstance(self.rtol, (int, float)) and math.isfinite(self.rtol) and self.rtol > 0):
-            raise ValueError(f"rtol must be a positive finite number, got {self.rtol!r}")
+        if isinstance(self.rtol, bool) or not (isinstance(self.rtol, (int, float)) and 0 < self.rtol < 1):
+            raise ValueError(f"rtol must be a number in (0, 1), got {self.rtol!r}")
         if isinstance(self.max_steps, bool) or not (isinstance(self.max_steps, int) and self.max_steps >= 1):
             raise ValueError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
         if not (isinstance(self.mu0, (int, float)) and math.isfinite(self.mu0) and self.mu0 > 0):

@@ -198,6 +198,9 @@ def read_series(
     a bad cell, NaN/inf, times not uniform; ``ValueError`` when neither a time column nor
     `dt` is there, or the value column is constant.
     """
+    if dt is not None and (isinstance(dt, bool) or not isinstance(dt, (int, float, np.integer, np.floating))
+                           or not 0 < dt < math.inf):
+        raise ValueError(f"dt must be a finite sampling interval > 0 [s], got {dt!r}")
     table = read_table(path, delimiter=delimiter, what="roll record")
     p = table.path
     it = table.resolve(time, "time") if time is not None else table.find(_TIME_NAMES)

@@ -109,24 +109,34 @@ def run(args) -> int:
         return 0
     if args.file is None:
         raise CLIError("give a record FILE (or --synthetic-record OUT.csv to make one)")
+    # every option checked before the record is read and anything is computed
+    if not 0 <= args.judd_order <= 4:
+        raise CLIError(f"--judd-order must be in 0..4, got {args.judd_order}")
+    for name in ("dim", "neighbours", "evolution_step", "dims_max"):
+        if getattr(args, name) < 1:
+            raise CLIError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    if args.theiler is not None and args.theiler < 0:
+        raise CLIError(f"--theiler must be >= 0, got {args.theiler}")
+    if args.max_samples is not None and args.max_samples < 16:
+        raise CLIError(f"--max-samples must be >= 16, got {args.max_samples}")
+    try:
+        jd = [int(v) for v in args.judd_dims.split(",") if v.strip()]
+    except ValueError:
+        raise CLIError(f"--judd-dims must be comma-separated integers, got {args.judd_dims!r}") from None
+    if not all(d >= 1 for d in jd):
+        raise CLIError(f"--judd-dims must be integers >= 1, got {args.judd_dims!r}")
+    jd = [d for d in jd if d <= args.dims_max] or None  # those above --dims-max are not computed
     try:
         rec = read_series(args.file, column=_column(args.column), time=_column(args.time_col), dt=args.dt)
     except FileNotFoundError as e:
         raise CLIError(str(e)) from None
     if args.max_samples is not None:
-        if args.max_samples < 16:
-            raise CLIError(f"--max-samples must be >= 16, got {args.max_samples}")
         rec = Series(values=rec.values[: args.max_samples], dt=rec.dt, t0=rec.t0, units=rec.units, name=rec.name,
                      source=rec.source, synthetic=rec.synthetic, provenance=rec.provenance)
     if "synthetic" in (Path(args.file).read_text(errors="replace")[:200].lower() if args.file.suffix != ".npy" else ""):
         rec = Series(values=rec.values, dt=rec.dt, t0=rec.t0, units=rec.units, name=rec.name, source=rec.source,
                      synthetic=True, provenance={"kind": "synthetic (file header says so)"})
     progress(rec.describe(), quiet=quiet)
-    if not 0 <= args.judd_order <= 4:
-        raise CLIError(f"--judd-order must be in 0..4, got {args.judd_order}")
-    for name in ("dim", "neighbours", "evolution_step", "dims_max"):
-        if getattr(args, name) < 1:
-            raise CLIError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
     adv = suggest_lag(rec.values, dt=rec.dt)
     if args.lag == "auto":
         lag = adv.suggested
@@ -147,8 +157,7 @@ def run(args) -> int:
     if not args.no_dimension:
         cs = correlation_sum(rec, dims=range(1, args.dims_max + 1), lag=lag, theiler=w,
                              progress=_Bar(f"correlation sums n = 1..{args.dims_max}", quiet))
-        jd = [int(v) for v in args.judd_dims.split(",") if v.strip()]
-        judd = judd_dimension(cs, dims=[d for d in jd if d <= args.dims_max] or None, order=args.judd_order)
+        judd = judd_dimension(cs, dims=jd, order=args.judd_order)
         tt = takens_theiler(cs)
         plateaus = judd.summary()
         result["judd"] = {"summary": {str(k): (v.dimension, v.low, v.high) for k, v in plateaus.items()},
