@@ -152,8 +152,8 @@ def run(args) -> int:
     try:
         params = params.replace(**{name: float(start)})
         model.validate(params)
-    except ValueError as e:
-        raise CLIError(str(e)) from None
+    except (TypeError, ValueError) as e:
+        raise CLIError(f"--start {start!r}: {e}") from None
     period = int(_option(args, cfg, "period", default=1))
     symmetric = bool(args.symmetric or cfg.get("symmetric", False))
     if not args.no_cache:
