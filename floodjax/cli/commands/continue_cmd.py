@@ -133,6 +133,8 @@ def start_state(model, params, system, args, period):
 def run(args) -> int:
     from ...continuation import ContinuationOptions, continue_branch, enable_compilation_cache
 
+    if args.warmup is not None and args.warmup < 0:
+        raise CLIError(f"--warmup must be an integer >= 0, got {args.warmup}")
     model, params, cfg_all = resolve_model_and_params(args)
     cfg = cfg_all.get(_TABLE, {})
     if not isinstance(cfg, dict):

@@ -57,6 +57,10 @@ def run(args) -> int:
     from ...continuation.system import check_half_period_symmetry
     from ...models.base import AbstractFlowModel
 
+    if args.warmup is not None and args.warmup < 0:
+        raise CLIError(f"--warmup must be an integer >= 0, got {args.warmup}")
+    if args.max_points is not None and args.max_points < 1:
+        raise CLIError(f"--max-points must be an integer >= 1, got {args.max_points}")
     model, params, cfg_all = resolve_model_and_params(args)
     cfg = cfg_all.get(_TABLE, {})
     if not isinstance(cfg, dict):
@@ -106,7 +110,8 @@ def run(args) -> int:
         progress(f"settling the start at {x} = {float(s):g}, {y} = {float(y0):g} ...", quiet=quiet)
         u0 = start_state(model, p0, system, args, period)
         seed_objs.append(Seed(float(s), np.asarray(u0), period, float(y0)))
-    copt = ContinuationOptions(max_points=int(args.max_points or cfg.get("max_points", 400)))
+    copt = ContinuationOptions(max_points=int(args.max_points if args.max_points is not None
+                                              else cfg.get("max_points", 400)))
     progress(f"bifurcation set in ({x}, {y}){' with the half-period symmetric map' if symmetric else ''} "
              "(the first run compiles for a while) ...", quiet=quiet)
     bset = bifurcation_set(

@@ -231,6 +231,10 @@ def run(args) -> int:
     amplitudes = None
     if args.amplitudes:
         amplitudes = [v for v in _per_file(args.amplitudes, len(args.amplitudes.split(",")), "amplitudes") if v is not None]
+        if not all(math.isfinite(a) and a >= 0 for a in amplitudes):
+            raise CLIError(f"--amplitudes must be finite amplitudes >= 0 [deg], got {args.amplitudes!r}")
+    if not (0 < args.max_jitter < 1):
+        raise CLIError(f"--max-jitter must be a fraction in (0, 1), got {args.max_jitter!r}")
 
     model = RollModel() if args.model == "roll" else FloodedShip()
     pcls = model.params_class

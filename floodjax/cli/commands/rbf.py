@@ -100,6 +100,16 @@ def run(args) -> int:
         rrmse_curve,
         save_network,
     )
+    # the analysis options are checked before anything is read or fitted
+    if args.dt is not None and not (0 < args.dt < float("inf")):
+        raise CLIError(f"--dt must be a finite sampling interval > 0 [s], got {args.dt!r}")
+    if not (0 < args.level < float("inf")):
+        raise CLIError(f"--level must be a finite RRMSE level > 0, got {args.level!r}")
+    for name, low in (("free_run", 1), ("rrmse_steps", 1), ("rrmse_starts", 1), ("transient", 0), ("average", 1),
+                      ("neighbours", 1)):
+        v = getattr(args, name)
+        if v is not None and v < low:
+            raise CLIError(f"--{name.replace('_', '-')} must be an integer >= {low}, got {v}")
     from ...rbf import paper
     from ...status import Status
 
