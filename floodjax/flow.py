@@ -113,9 +113,10 @@ DEFAULT_OPTIONS = IntegratorOptions()
 MAX_ABS_T0 = 1e6
 
 
-def check_time(value, name: str = "t0"):
+def check_time(value, name: str = "t0", *, bounded: bool = True):
     """Check a concrete start time / section phase: a real finite number with
-    |value| <= :data:`MAX_ABS_T0` (a traced value under ``jit`` is passed through).
+    |value| <= :data:`MAX_ABS_T0` (only finite when not `bounded`; a traced value under
+    ``jit`` is passed through).
 
     **Raises** ``TypeError`` for a non-number, ``ValueError`` for NaN, ±inf or a value
     too large for float64 to resolve the forcing period."""
@@ -124,9 +125,11 @@ def check_time(value, name: str = "t0"):
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating, np.ndarray, jax.Array)):
         raise TypeError(f"{name} must be a number [s], got {type(value).__name__}")
     a = np.asarray(value)
-    if a.ndim == 0 and not (a.dtype.kind in "iuf"):
+    if a.dtype.kind not in "iuf":
         raise TypeError(f"{name} must be a real number [s], got dtype {a.dtype}")
-    if a.dtype.kind in "iuf" and not np.all(np.isfinite(a) & (np.abs(a) <= MAX_ABS_T0)):
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    if bounded and not np.all(np.abs(a) <= MAX_ABS_T0):
         raise ValueError(f"{name} must be finite with |{name}| <= {MAX_ABS_T0:g} s, got {value!r}")
     return value
 
@@ -556,10 +559,11 @@ def simulate(
     params = model.default_params() if params is None else params
     if u0 is None:
         u0 = jnp.zeros(model.n_state)
+    if not isinstance(u0, jax.core.Tracer):
+        model.check_state(u0)
     u0 = jnp.asarray(u0, dtype=jnp.float64)
     if params_are_concrete(params):
         model.validate(params)
-        model.check_state(u0)
     if (t1 is None) == (n_periods is None):
         raise ValueError("give exactly one of t1 and n_periods")
     check_time(t0, "t0")
@@ -570,6 +574,8 @@ def simulate(
             raise ValueError(f"n_periods must be a finite number > 0, got {n_periods!r}")
         period = float(forcing_period(model, params))
         t1 = t0 + n_periods * period
+    if t1 is not None and n_periods is None:
+        check_time(t1, "t1", bounded=False)
     t0f, t1f = float(t0), float(t1)
     if not (math.isfinite(t0f) and math.isfinite(t1f) and t1f > t0f):
         raise ValueError(f"need finite t0 < t1, got t0={t0f!r}, t1={t1f!r}")

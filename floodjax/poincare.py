@@ -177,11 +177,11 @@ def _poincare_jit(model, params, u0, period, t0, options, jacobian):
 
 def _prepare(model, params, u0):
     params = model.default_params() if params is None else params
+    if not isinstance(u0, jax.core.Tracer):
+        model.check_state(u0)
     u0 = jnp.asarray(u0, dtype=jnp.float64)
     if params_are_concrete(params):
         model.validate(params)
-        if not isinstance(u0, jax.core.Tracer):
-            model.check_state(u0)
     return params, u0
 
 

@@ -289,7 +289,7 @@ def test_lyapunov_spectrum_and_scan_bad_arguments(data):
     name = {"x": "a" if arg == "x" else "x", "points": "points", "chunk_size": "chunk_size", "u0": "u0",
             "quantity": "quantity"}[arg]
     if arg == "x":
-        name = "axis" if isinstance(v, tuple) and len(v[1]) == 0 else ("'zz'" if v[0] == "zz" else
+        name = "axis 'a'" if isinstance(v, tuple) and len(v[1]) == 0 else ("'zz'" if v[0] == "zz" else
                                                                         "two grid axes" if v[0] == "b" else "'a'")
     if arg == "points":
         name = "'zz'" if isinstance(v, dict) and "zz" in v else ("'a'" if isinstance(v, dict) and len(v) == 1

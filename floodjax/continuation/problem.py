@@ -19,7 +19,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-from ..models.base import AbstractParams, _AbstractModel, params_are_concrete
+from ..models.base import AbstractParams, _AbstractModel, as_real_array, params_are_concrete
 from .extended import set_parameters
 from .options import ContinuationOptions
 from .programs import Programs, programs_for
@@ -121,7 +121,7 @@ def validate_params(system: MapSystem, params, names=()):
 
 
 def check_state(u0, n) -> np.ndarray:
-    u = np.asarray(u0, dtype=float)
+    u = as_real_array(u0, "u0")
     if u.shape != (n,):
         raise ValueError(f"u0 must be a state vector of shape ({n},), got shape {u.shape}")
     if not np.all(np.isfinite(u)):

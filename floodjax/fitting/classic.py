@@ -1074,6 +1074,9 @@ def analyse_decay(
         raise ValueError(f"drift_order must be 0 or 1, got {drift_order!r}")
     if channel not in record.channels():
         raise ValueError(f"channel {channel!r} is not measured in {record.name!r} (channels {record.channels()})")
+    for nm, v in (("release", release), ("t_end", t_end)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating))):
+            raise TypeError(f"{nm} must be a time [s] (a number) or None, got {type(v).__name__}")
     if release is not None and not (math.isfinite(release) and record.t[0] <= release < record.t[-1]):
         raise ValueError(f"release must be a time inside the record [{record.t[0]:g}, {record.t[-1]:g}] s, got {release!r}")
     if t_end is not None and not (math.isfinite(t_end) and t_end > record.t[0]):

@@ -16,6 +16,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from ..io.table import ColumnSpec, Table, normalise_name, read_table, where
+from ..models.base import as_real_array
 
 #: relative deviation of a sampling interval from the median interval that is accepted as
 #: timing jitter (5 %); larger deviations (a dropped sample, a pause) are an error
@@ -228,9 +229,9 @@ def decay_record(
         raise ValueError(f"time_units must be one of {sorted(TIME_UNITS)}, got {time_units!r}")
     conv = np.radians if units == "deg" else (lambda x: np.asarray(x, dtype=float))
     return DecayRecord(
-        t=np.asarray(t, dtype=float) * TIME_UNITS[time_units],
-        phi=conv(np.asarray(phi, dtype=float)),
-        theta=None if theta is None else conv(np.asarray(theta, dtype=float)),
+        t=as_real_array(t, "t") * TIME_UNITS[time_units],
+        phi=conv(as_real_array(phi, "phi")),
+        theta=None if theta is None else conv(as_real_array(theta, "theta")),
         name=name,
         units=units,
         max_jitter=max_jitter,

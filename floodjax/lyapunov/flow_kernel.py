@@ -19,7 +19,7 @@ import numpy as np
 import equinox as eqx
 from jaxtyping import ArrayLike
 
-from ..models.base import AbstractFlowModel, AbstractParams, params_are_concrete
+from ..models.base import AbstractFlowModel, AbstractParams, as_real_array, params_are_concrete
 from ..status import Status, raise_if_failed
 from .lanes import LaneIntegrator, batch_size, lane_integrator_from_options
 from .options import LyapunovOptions, history_blocks
@@ -134,7 +134,7 @@ def _check_flow_inputs(model, params, u0, options):
     B = batch_size(params)
     if u0 is None:
         u0 = default_state(model, params)
-    u0 = np.asarray(u0, dtype=np.float64)
+    u0 = as_real_array(u0, "u0")
     if u0.ndim == 2 and u0.shape[-1] == n:
         if B is not None and u0.shape[0] != B:
             raise ValueError(f"u0 has {u0.shape[0]} states for {B} parameter points")

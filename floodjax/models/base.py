@@ -122,6 +122,17 @@ class ValidityRange(NamedTuple):
         return ValidityCheck(False, worst, dict(self.limits), "; ".join(parts) + f": {self.reason}")
 
 
+def as_real_array(x, name: str) -> np.ndarray:
+    """`x` as a float64 NumPy array, or ``TypeError`` naming `name` (strings, complex
+    numbers, objects, ragged lists)."""
+    if isinstance(x, (str, bytes)) or np.iscomplexobj(x):
+        raise TypeError(f"{name} must be an array of real numbers, got {type(x).__name__} {x!r:.60}")
+    try:
+        return np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be an array of real numbers, got {type(x).__name__} {x!r:.60}") from None
+
+
 def _is_concrete(x) -> bool:
     return not isinstance(x, jax.core.Tracer)
 
@@ -252,16 +263,17 @@ class _AbstractModel(eqx.Module):
             return ValidityCheck(True, {}, {})
         return vr.check(states, tuple(self.state_names))
 
-    def check_state(self, u) -> None:
-        """Check a concrete state (shape, finiteness); raise ``ValueError`` naming it."""
-        a = np.asarray(u, dtype=float)
+    def check_state(self, u, name: str = "u0") -> None:
+        """Check a concrete state (numbers, shape, finiteness); raise ``TypeError`` /
+        ``ValueError`` naming it (`name`: the argument's name in the caller)."""
+        a = as_real_array(u, name)
         if a.shape[-1:] != (self.n_state,):
             raise ValueError(
-                f"state u0 must have shape ({self.n_state},) for {type(self).__name__} "
+                f"state {name} must have shape ({self.n_state},) for {type(self).__name__} "
                 f"{self.state_names}, got shape {a.shape}"
             )
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"state u0 must be finite, got {a.tolist()}")
+            raise ValueError(f"state {name} must be finite, got {a.tolist()}")
 
     def validate(self, params: AbstractParams) -> AbstractParams:
         """Check parameters for this model (ranges and model-specific conditions)."""

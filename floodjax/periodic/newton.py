@@ -353,10 +353,11 @@ def find_periodic_orbit(
     params = model.default_params() if params is None else params
     if u_guess is None:
         u_guess = model.rest_state(params)
+    if not isinstance(u_guess, jax.core.Tracer):
+        model.check_state(u_guess, "u_guess")
     u_guess = jnp.asarray(u_guess, dtype=jnp.float64)
     if params_are_concrete(params):
         model.validate(params)
-        model.check_state(u_guess)
     if not (isinstance(n_warmup, int) and n_warmup >= 0):
         raise ValueError(f"n_warmup must be an integer >= 0, got {n_warmup!r}")
     t0a = jnp.asarray(t0, jnp.float64)

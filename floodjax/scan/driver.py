@@ -18,7 +18,7 @@ from jaxtyping import ArrayLike
 
 from ..io import dumps
 from ..lyapunov.flow_kernel import default_state
-from ..models.base import AbstractFlowModel, AbstractMapModel, AbstractParams
+from ..models.base import AbstractFlowModel, AbstractMapModel, AbstractParams, as_real_array
 from ..status import FloodjaxError, Status
 from .quantities import ScanQuantity, make_quantity
 from .result import FORMAT, FORMAT_VERSION, ScanResult, assemble
@@ -38,8 +38,9 @@ def _grid_points(x, y):
     yv = np.asarray(yv, dtype=np.float64).ravel()
     if xn == yn:
         raise ValueError(f"the two grid axes must be different parameters, got {xn!r} twice")
-    if xv.size < 1 or yv.size < 1:
-        raise ValueError("grid axes must have at least one value each")
+    for n, v in ((xn, xv), (yn, yv)):
+        if v.size < 1:
+            raise ValueError(f"the grid axis {n!r} has no values (each axis needs at least one)")
     X, Y = np.meshgrid(xv, yv)  # (ny, nx)
     return {xn: X.ravel(), yn: Y.ravel()}, [(yn, yv), (xn, xv)], (yv.size, xv.size)
 
@@ -88,7 +89,7 @@ def _initial_states(model, base, u0, N: int):
     n = model.n_state
     if u0 is None:
         u0 = default_state(model, base) if isinstance(model, AbstractFlowModel) else np.zeros(n)
-    u0 = np.asarray(u0, dtype=np.float64)
+    u0 = as_real_array(u0, "u0")
     if not np.all(np.isfinite(u0)):
         raise ValueError("u0 must be finite")
     if u0.shape == (n,):

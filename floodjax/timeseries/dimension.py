@@ -192,16 +192,23 @@ def correlation_sum(x, *, dims: Sequence[int] = tuple(range(1, 15)), lag: int = 
     """
     s = as_series(x, dt=dt)
     a = s.values
+    if isinstance(dims, (str, bytes)) or not all(isinstance(d, (int, np.integer)) and not isinstance(d, bool)
+                                                 for d in np.atleast_1d(np.asarray(dims, dtype=object))):
+        raise ValueError(f"dims must be embedding dimensions (integers >= 1), got {dims!r}")
     dims_a = np.array(sorted({int(d) for d in dims}))
     if dims_a.size == 0 or dims_a[0] < 1:
         raise ValueError(f"dims must be embedding dimensions >= 1, got {list(dims)!r}")
     if isinstance(lag, bool) or not isinstance(lag, (int, np.integer)) or lag < 1:
         raise ValueError(f"lag must be an integer >= 1, got {lag!r}")
+    if theiler is not None and (isinstance(theiler, bool) or not isinstance(theiler, (int, np.integer))
+                                or theiler < 0):
+        raise ValueError(f"theiler must be an integer >= 0 [samples], got {theiler!r}")
     w = theiler_window(a) if theiler is None else int(theiler)
-    if w < 0:
-        raise ValueError(f"theiler must be >= 0, got {theiler!r}")
     if isinstance(n_segments, bool) or not isinstance(n_segments, (int, np.integer)) or n_segments < 0:
         raise ValueError(f"n_segments must be an integer >= 0, got {n_segments!r}")
+    if theiler is not None and a.size - (int(dims_a[-1]) - 1) * lag >= 21 and a.size - (int(dims_a[-1]) - 1) * lag < w + 20:
+        raise ValueError(f"theiler = {w} is too large for {a.size} samples at dim {dims_a[-1]}, lag {lag} "
+                         "(at least theiler + 20 delay vectors are needed)")
     m = check_length(a.size, int(dims_a[-1]), lag, minimum_vectors=w + 20, what="the correlation sum", name="x")
     t0 = time.perf_counter()
     scale = (float(a.min()), float(np.ptp(a)))
@@ -212,7 +219,7 @@ def correlation_sum(x, *, dims: Sequence[int] = tuple(range(1, 15)), lag: int = 
         L = a.size // G
         if L - span < w + 20:
             raise ValueError(f"n_segments = {G}: segments of {L} samples are too short for dim {dims_a[-1]}, lag {lag} "
-                             f"and a Theiler window of {w}; use fewer segments (n_segments=0 for none)")
+                             f"and a Theiler window (theiler) of {w}; use fewer segments (n_segments=0 for none)")
     in_pass = G >= 2 and method is CountMethod.DIAGONALS
     H = distance_histogram(a, dims_a, lag, w, norm=norm, bins_per_octave=bins_per_octave, method=method,
                            progress=progress, scale=scale, trim=False, blocks=G if in_pass else 0)

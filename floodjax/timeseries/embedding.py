@@ -166,7 +166,14 @@ def suggest_lag(x, *, max_lag: Optional[int] = None, dt: float = 1.0, bins: Opti
     **Arguments**: `x` the series; `max_lag` (default min(N/4, 500) samples); `dt` [s]
     (reported only); `bins` of the mutual-information histogram.
     """
-    a = np.asarray(x, dtype=float)
+    from .records import check_values
+
+    a = check_values(x)
+    for name, v, low in (("max_lag", max_lag, 2), ("bins", bins, 2)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low):
+            raise ValueError(f"{name} must be None or an integer >= {low}, got {v!r}")
+    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.integer, np.floating)) or not 0 < dt < np.inf:
+        raise ValueError(f"dt must be a finite sampling interval > 0 [s], got {dt!r}")
     ml = int(max_lag) if max_lag is not None else max(2, min(a.size // 4, 500))
     acf = autocorrelation(a, ml)
     ami = average_mutual_information(a, min(ml, a.size // 2 - 1), bins=bins)
