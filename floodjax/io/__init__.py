@@ -24,8 +24,10 @@ from .npz import (
     atomic_write_bytes,
     load_npz,
     read_json,
+    save_figure,
     save_npz,
     write_json,
+    write_text,
 )
 
 __all__ = [
@@ -38,7 +40,9 @@ __all__ = [
     "load_npz",
     "lock_directory",
     "read_json",
+    "save_figure",
     "save_npz",
     "to_jsonable",
     "write_json",
+    "write_text",
 ]

@@ -74,6 +74,23 @@ def atomic_write_bytes(path: Union[str, Path], data: bytes) -> Path:
     return path
 
 
+def save_figure(fig, path: Union[str, Path], **savefig_kwargs) -> Path:
+    """Save a matplotlib figure atomically and durably (rendered in memory by
+    ``fig.savefig``, in the format of the file's suffix, then
+    :func:`atomic_write_bytes`): a crash or a full disk never leaves a torn image.
+    Returns the path."""
+    path = Path(path)
+    buf = io.BytesIO()
+    fmt = path.suffix.lstrip(".").lower() or "png"
+    fig.savefig(buf, format=fmt, **savefig_kwargs)
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def write_text(path: Union[str, Path], text: str) -> Path:
+    """Write `text` (UTF-8) atomically and durably (:func:`atomic_write_bytes`)."""
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
 def write_json(path: Union[str, Path], obj: Any, *, indent: Optional[int] = 1) -> Path:
     """Write `obj` (sanitised by :func:`~floodjax.io.to_jsonable`) as JSON, atomically and
     durably."""

@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from .style import new_axes, use_agg_if_headless
+from ..io import save_figure
 
 _RED, _ORANGE, _GREEN = "#b2182b", "#e08214", "#1b7837"
 
@@ -99,7 +100,7 @@ def plot_decay_fit(fit, *, path=None, residuals: bool = True, title: str | None 
         fig.suptitle(title)
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=130)
+        save_figure(fig, path, dpi=130)
     return fig
 
 
@@ -148,7 +149,7 @@ def plot_decay_residual(fit, *, path=None):
         a1.legend(fontsize="x-small", loc="upper right")
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=130)
+        save_figure(fig, path, dpi=130)
     return fig
 
 
@@ -183,7 +184,7 @@ def plot_extinction_curve(classic, *, fit=None, record: int = 0, ax=None, path=N
     _mark(ax, *_classic_status(classic))
     if path is not None:
         ax.figure.tight_layout()
-        ax.figure.savefig(path, dpi=130)
+        save_figure(ax.figure, path, dpi=130)
     return ax
 
 
@@ -198,7 +199,7 @@ def plot_extinction_curves(classics, *, fit=None, path=None):
         plot_extinction_curve(c, fit=fit, record=r, ax=axes[0, r])
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=130)
+        save_figure(fig, path, dpi=130)
     return fig
 
 
@@ -254,7 +255,7 @@ def plot_damping_vs_amplitude(fit, *, record=None, ship=None, uncertainty: str =
         _mark(ax, status, level)
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=130)
+        save_figure(fig, path, dpi=130)
     return fig
 
 
@@ -285,7 +286,7 @@ def plot_decay_analysis(classic, record, *, ax=None, path=None):
     _mark(ax, *_classic_status(classic))
     if path is not None:
         ax.figure.tight_layout()
-        ax.figure.savefig(path, dpi=130)
+        save_figure(ax.figure, path, dpi=130)
     return ax
 
 
@@ -301,5 +302,5 @@ def plot_decay_analyses(classics, records, *, path=None):
         plot_decay_analysis(c, rec, ax=axes[k, 0])
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=130)
+        save_figure(fig, path, dpi=130)
     return fig

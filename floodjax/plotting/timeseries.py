@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .style import new_axes, use_agg_if_headless
+from ..io import save_figure
 
 _LABELS = {
     "phi": "roll φ [deg]",
@@ -77,5 +78,5 @@ def plot_roll_response(traj, *, orbit=None, title: str | None = None, path=None)
         fig.suptitle(title)
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=130)
+        save_figure(fig, path, dpi=130)
     return fig

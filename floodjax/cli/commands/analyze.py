@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 from ..common import CLIError, add_json_argument, progress
+from ...io import save_figure
 
 
 def print_json(obj) -> None:
@@ -233,5 +234,5 @@ def _figures(folder, rec, lag, cs, judd, spec):
 
 def _save(fig, path):
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     return str(path)

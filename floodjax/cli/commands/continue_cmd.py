@@ -26,6 +26,7 @@ from ..common import (
     progress,
     resolve_model_and_params,
 )
+from ...io import save_figure
 
 _TABLE = "continuation"
 
@@ -208,7 +209,7 @@ def run(args) -> int:
         ax = plot_branch(branch, state)
         ax.set_title(f"period-{branch.solution_period} branch of {type(model).__name__} in {name}")
         ax.figure.tight_layout()
-        ax.figure.savefig(args.plot, dpi=130)
+        save_figure(ax.figure, args.plot, dpi=130)
         plt.close(ax.figure)
         fig_path = str(args.plot)
     summary = branch.summary()

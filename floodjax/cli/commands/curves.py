@@ -18,6 +18,7 @@ import numpy as np
 from ..common import CLIError, add_integrator_arguments, add_json_argument, add_model_arguments, print_json, progress
 from ..common import resolve_model_and_params
 from .continue_cmd import build_system, parse_range, start_state
+from ...io import save_figure
 
 _TABLE = "curves"
 
@@ -129,7 +130,7 @@ def run(args) -> int:
 
         ax = plot_bifurcation_set(bset, title=f"{type(model).__name__}: bifurcation set in ({x}, {y})")
         ax.figure.tight_layout()
-        ax.figure.savefig(args.plot, dpi=130)
+        save_figure(ax.figure, args.plot, dpi=130)
         plt.close(ax.figure)
         fig_path = str(args.plot)
     if args.json:

@@ -15,6 +15,7 @@ from ..common import (
     progress,
     resolve_model_and_params,
 )
+from ...io import save_figure
 
 _SOLVERS = ("dopri8", "dopri5", "tsit5")
 
@@ -104,7 +105,7 @@ def run(args) -> int:
 
         ax = plot_spectrum_convergence(res, title=f"{type(model).__name__}: running averages of the exponents")
         ax.figure.tight_layout()
-        ax.figure.savefig(args.plot, dpi=130)
+        save_figure(ax.figure, args.plot, dpi=130)
         result["figure"] = str(args.plot)
     ok = summary["status"] == "SUCCESS"
     if args.json:

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common import CLIError, add_json_argument, print_json, progress
+from ...io import save_figure
 
 
 def register(sub):
@@ -183,15 +184,15 @@ def run(args) -> int:
         ax = plot_free_run(run_, data=x[: fit.last_sample + 1], title=f"free run of the RBF network ({args.free_run} "
                            "iterations) over the reconstructed attractor")
         figs["free_run"] = str(args.plot_dir / "rbf_free_run.png")
-        ax.figure.savefig(figs["free_run"], dpi=130)
+        save_figure(ax.figure, figs["free_run"], dpi=130)
         ax = plot_rrmse([curve, base], x_units="seconds" if dt else "steps", title="prediction error (RRMSE)")
         figs["rrmse"] = str(args.plot_dir / "rbf_rrmse.png")
         ax.figure.tight_layout()
-        ax.figure.savefig(figs["rrmse"], dpi=130)
+        save_figure(ax.figure, figs["rrmse"], dpi=130)
         ax = plot_rbf_spectrum(spec, title="Lyapunov spectrum of the fitted map")
         figs["spectrum"] = str(args.plot_dir / "rbf_spectrum.png")
         ax.figure.tight_layout()
-        ax.figure.savefig(figs["spectrum"], dpi=130)
+        save_figure(ax.figure, figs["spectrum"], dpi=130)
         result["figures"] = figs
     if args.save is not None:
         save_network(args.save, net, info={"fit": result["fit"], "file": str(args.file)})

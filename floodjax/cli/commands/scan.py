@@ -10,6 +10,7 @@ import numpy as np
 
 from ..common import CLIError, add_json_argument, add_model_arguments, print_json, progress, resolve_model_and_params
 from .lyapunov import add_lyapunov_arguments, lyapunov_options
+from ...io import save_figure
 
 
 def _axis(text: str, flag: str):
@@ -138,7 +139,7 @@ def run(args) -> int:
 
         ax = plot_scan_heatmap(res, title=f"{type(model).__name__}: {args.quantity}")
         ax.figure.tight_layout()
-        ax.figure.savefig(plot, dpi=130)
+        save_figure(ax.figure, plot, dpi=130)
         fig = str(plot)
     name = {"spectrum": "lambda1"}.get(args.quantity, args.quantity)
     vals = np.asarray(res[name], dtype=float)

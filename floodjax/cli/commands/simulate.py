@@ -18,6 +18,7 @@ from ..common import (
     progress,
     resolve_model_and_params,
 )
+from ...io import save_figure
 
 
 def register(sub):
@@ -63,7 +64,13 @@ def run(args) -> int:
         else:
             cols.append(n)
             data.append(us[:, i])
-    np.savetxt(args.out, np.column_stack(data), delimiter=",", header=",".join(cols), comments="")
+    import io
+
+    from ...io import write_text
+
+    buf = io.StringIO()
+    np.savetxt(buf, np.column_stack(data), delimiter=",", header=",".join(cols), comments="")
+    write_text(args.out, buf.getvalue())  # atomic and durable
     fig_path = None
     if args.plot is not None:
         from ...plotting import plot_roll_response, plot_time_series
@@ -72,7 +79,7 @@ def run(args) -> int:
             plot_roll_response(traj, title=f"{type(model).__name__}: simulation", path=args.plot)
         else:
             ax = plot_time_series(traj, model.state_names, degrees=False)
-            ax.figure.savefig(args.plot, dpi=130)
+            save_figure(ax.figure, args.plot, dpi=130)
         fig_path = str(args.plot)
     status = traj.status
     from ...status import status_name
