@@ -442,7 +442,7 @@ CLI_OPTIONS = {
                 "--evolution-step": INT1, "--theiler": INT0, "--dims-max": INT1, "--judd-dims": "intlist",
                 "--judd-order": "order"},
     "rbf": {"--dt": POS, "--dim": INT1, "--lag": INT1, "--horizon": INT1, "--centres": INT1, "--train": INT1,
-            "--validation": INT1, "--stride": INT1, "--start": INT0, "--smoothing": POS, "--width": POS,
+            "--validation": INT1, "--stride": INT1, "--start": INT0, "--smoothing": "float>=0", "--width": POS,
             "--refine-steps": INT1, "--learning-rate": POS, "--patience": INT1, "--free-run": INT1,
             "--rrmse-steps": INT1, "--rrmse-starts": INT1, "--level": POS, "--neighbours": INT1,
             "--transient": INT0, "--average": INT1},
@@ -523,7 +523,8 @@ def test_command_line_bad_option_values(data, cli_files, tmp_path_factory):
     with guard(" ".join(argv)):
         rc, err = run_cli(argv)
     assert "Traceback" not in err, err
-    names = {opt, opt.lstrip("-"), opt.lstrip("-").replace("-", "_")}
+    bare = opt.lstrip("-")
+    names = {opt} if len(bare) <= 2 else {opt, bare, bare.replace("-", "_")}  # "x" would match any message
     if kind == "assignment":
         names |= {value.partition("=")[0].replace("_deg", ""), "NAME=VALUE", "--set"}
     if kind == "toml":

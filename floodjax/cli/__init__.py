@@ -47,29 +47,19 @@ def main(argv: list[str] | None = None) -> int:
     except CLIError as e:
         print(f"floodjax {args.command}: error: {e}", file=sys.stderr)
         return 2
-    except (ValueError, TypeError) as e:
-        # bad input detected by the library (parameter ranges, shapes): no traceback
-        # unless FLOODJAX_DEBUG is set
+    except (ValueError, TypeError, OSError, RuntimeError) as e:
+        # exit code 2: bad input detected by the library (parameter ranges, shapes, a
+        # damaged or missing input file); 1: a runtime problem (the output directory is in
+        # use: floodjax.io.LockError; a failed write, e.g. a full disk: WriteError says what
+        # is intact; a failure with throw=True: FloodjaxError). No traceback unless
+        # FLOODJAX_DEBUG is set.
         import os
 
         if os.environ.get("FLOODJAX_DEBUG"):
             raise
         print(f"floodjax {args.command}: error: {e}", file=sys.stderr)
-        return 2
-    except FileNotFoundError as e:
-        # a missing input file is a usage error like a bad option value
-        print(f"floodjax {args.command}: error: {e}", file=sys.stderr)
-        return 2
-    except (OSError, RuntimeError) as e:
-        # the output directory is in use (floodjax.io.LockError), a write failed (a full
-        # disk: floodjax.io.WriteError says what is intact), a failure with throw=True
-        # (FloodjaxError): a message, exit code 1, no traceback unless FLOODJAX_DEBUG
-        import os
-
-        if os.environ.get("FLOODJAX_DEBUG"):
-            raise
-        print(f"floodjax {args.command}: error: {e}", file=sys.stderr)
-        return 1
+        usage = isinstance(e, (ValueError, TypeError, FileNotFoundError))
+        return 2 if usage else 1
     except KeyboardInterrupt:
         print(f"floodjax {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -107,7 +107,8 @@ def run(args) -> int:
     if not (0 < args.level < float("inf")):
         raise CLIError(f"--level must be a finite RRMSE level > 0, got {args.level!r}")
     for name, low in (("free_run", 1), ("rrmse_steps", 1), ("rrmse_starts", 1), ("transient", 0), ("average", 1),
-                      ("neighbours", 1)):
+                      ("neighbours", 1), ("refine_steps", 1), ("patience", 1), ("dim", 1), ("lag", 1), ("horizon", 1),
+                      ("centres", 1), ("train", 1), ("validation", 1), ("stride", 1), ("start", 0)):
         v = getattr(args, name)
         if v is not None and v < low:
             raise CLIError(f"--{name.replace('_', '-')} must be an integer >= {low}, got {v}")

@@ -114,6 +114,11 @@ def run(args) -> int:
         y = _axis(args.y, "--y") if args.y is not None else default_axis(model, "y", 41)
     except ValueError as e:
         raise CLIError(f"{e} (--x and --y: NAME:START:STOP:NUM)") from None
+    names = type(params).names()
+    for flag, (name, _) in (("--x", x), ("--y", y)):
+        if name not in names:
+            raise CLIError(f"{flag}: unknown parameter {name!r} for {type(params).__name__}; known parameters: "
+                           f"{', '.join(names)}")
     if args.quantity in ("lambda1", "spectrum"):
         opts = lyapunov_options(args)
         quantity = LargestExponent(opts) if args.quantity == "lambda1" else Spectrum(opts)
