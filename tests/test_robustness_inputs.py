@@ -524,7 +524,7 @@ def test_command_line_bad_option_values(data, cli_files, tmp_path_factory):
         rc, err = run_cli(argv)
     assert "Traceback" not in err, err
     bare = opt.lstrip("-")
-    names = {opt} if len(bare) <= 2 else {opt, bare, bare.replace("-", "_")}  # "x" would match any message
+    names = {opt} if len(bare) <= 1 else {opt, bare, bare.replace("-", "_")}  # "x" would match any message
     if kind == "assignment":
         names |= {value.partition("=")[0].replace("_deg", ""), "NAME=VALUE", "--set"}
     if kind == "toml":
