@@ -69,7 +69,7 @@ class LevenbergMarquardtOptions(eqx.Module):
 
     def __check_init__(self):
         if isinstance(self.rtol, bool) or not (isinstance(self.rtol, (int, float)) and 0 < self.rtol < 1):
-            raise ValueError(f"rtol must be a number in (0, 1), got {self.rtol!r}")
+            raise ValueError(f"rtol must be a positive number below 1, got {self.rtol!r}")
         if isinstance(self.max_steps, bool) or not (isinstance(self.max_steps, int) and self.max_steps >= 1):
             raise ValueError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
         if not (isinstance(self.mu0, (int, float)) and math.isfinite(self.mu0) and self.mu0 > 0):
