@@ -532,3 +532,26 @@ def test_command_line_bad_option_values(data, cli_files, tmp_path_factory):
     assert rc == 2, f"{argv}: exit code {rc}, stderr: {err[-500:]}"
     assert any(n and n in err for n in names), f"{argv}: the message does not name {opt}: {err[-500:]}"
     c["error"] += 1
+
+
+# ============================================================================ edge values
+@sweep
+@given(u=st.lists(st.floats(-1e3, 1e3), min_size=4, max_size=4),
+       ab=st.tuples(st.floats(-2.0, 3.0), st.floats(-1.5, 1.5)))
+def test_extreme_but_legal_values_give_finite_or_failed_status(u, ab):
+    """Legal but extreme input: flooded-ship states up to 1000 rad (rad/s) simulated for
+    two periods (fixed steps), Hénon fixed points at (a, b) far outside the usual window. Each result
+    is either a success with finite numbers or carries a failure status (never a
+    silent NaN); nothing raises. One compilation per entry (values passed as arrays)."""
+    opts = fj.IntegratorOptions(steps_per_period=50)  # fixed steps: a bounded cost per example
+    r = check_call("simulate (extreme u0)", "u0", lambda: fj.simulate(SHIP, u0=np.asarray(u), n_periods=2.0,
+                                                                       n_save=5, options=opts),
+                   lambda r: (int(r.status) == Status.SUCCESS, [r.us] if int(r.status) == Status.SUCCESS else []))
+    assert r is not None
+    import jax.numpy as jnp
+
+    p = fj.Henon().default_params().replace(a=jnp.asarray(ab[0]), b=jnp.asarray(ab[1]))
+    o = check_call("find_periodic_orbit (Hénon a, b)", "a", lambda: fj.find_periodic_orbit(
+        fj.Henon(), p, np.array([0.1, 0.1]), max_iter=20), lambda o: (None, [o.state, o.multipliers]
+                                                                       if int(o.status) == Status.SUCCESS else []))
+    assert o is not None
