@@ -206,7 +206,7 @@ def _take_over(path: Path, owner: dict, reason: str) -> None:
     except FileNotFoundError:
         return
     now = _read(moved)
-    if owner and now and now.get("token") != owner.get("token"):
+    if (now or {}).get("token") != (owner or {}).get("token"):
         # someone replaced the stale lock in between: put theirs back (if the name is free)
         try:
             os.link(moved, path)
