@@ -191,7 +191,7 @@ def _check_record(r: DecayRecord) -> None:
         raise ValueError(
             f"time is not uniformly sampled at {where(i)}: the interval from the previous row is "
             f"{d[i - 1]:.6g} s, the median interval is {med:.6g} s (accepted jitter "
-            f"±{100 * r.max_jitter:g} %); {bad.size} interval(s) deviate. Resample the record or "
+            f"max_jitter = ±{100 * r.max_jitter:g} %); {bad.size} interval(s) deviate. Resample the record or "
             "cut it at the gap"
         )
 
@@ -396,6 +396,16 @@ def read_decay_record(
     if time_units is not None and time_units not in TIME_UNITS:
         raise ValueError(f"time_units must be one of {sorted(TIME_UNITS)}, got {time_units!r}")
     table = read_table(path, delimiter=delimiter, what="decay record")
+    try:
+        return _record_from_table(table, time=time, roll=roll, theta=theta, speed=speed, units=units,
+                                  time_units=time_units, name=name, max_jitter=max_jitter)
+    except ValueError as e:
+        if str(table.path) in str(e):
+            raise
+        raise ValueError(f"{table.path}: {e}") from None
+
+
+def _record_from_table(table, *, time, roll, theta, speed, units, time_units, name, max_jitter) -> DecayRecord:
     p = table.path
     it = _resolve_column(time, table, "time", _TIME_NAMES, 0)
     notes = []

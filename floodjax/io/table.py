@@ -21,6 +21,7 @@ import csv
 import dataclasses
 import io
 import re
+import zipfile
 from pathlib import Path
 from typing import Optional, Sequence, Union
 
@@ -225,8 +226,11 @@ def read_table(path, *, delimiter: Optional[str] = None, what: str = "record") -
     if p.suffix.lower() == ".npy":
         try:
             a = np.load(p, allow_pickle=False)
-        except (ValueError, OSError) as e:
-            raise ValueError(f"{p}: not a readable .npy array ({e})") from None
+            if not isinstance(a, np.ndarray):  # a zip (.npz) under a .npy name
+                a.close()
+                raise ValueError("an .npz archive, not one array")
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as e:
+            raise ValueError(f"{p}: not a readable .npy array ({type(e).__name__}: {e})") from None
         if a.ndim == 1:
             a = a[:, None]
         if a.ndim != 2 or not np.issubdtype(a.dtype, np.number) or np.iscomplexobj(a):

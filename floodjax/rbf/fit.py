@@ -89,6 +89,7 @@ import numpy as np
 from jaxtyping import ArrayLike, Float
 import optax
 
+from ..models.base import as_real_array
 from ..status import Status, status_name
 from ..timeseries import delay_embed
 from .network import DelayMap, RBFNetwork, gaussian_design, smoothness_gram
@@ -549,7 +550,7 @@ def _refine_loop(net, spec, Ztr, ttr, Zva, tva, smoothing, learning_rate, max_st
 
 # ============================================================================ driver
 def _prepare(x, dim, lag, opts: FitOptions):
-    x = np.asarray(x, dtype=np.float64)
+    x = as_real_array(x, "x")
     if x.ndim != 1:
         raise ValueError(f"x must be a 1-d series, got shape {x.shape}")
     h = opts.horizon

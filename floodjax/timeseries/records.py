@@ -203,6 +203,16 @@ def read_series(
         raise ValueError(f"dt must be a finite sampling interval > 0 [s], got {dt!r}")
     table = read_table(path, delimiter=delimiter, what="roll record")
     p = table.path
+    try:
+        return _series_from_table(table, p, column=column, time=time, dt=dt, units=units, name=name,
+                                  max_jitter=max_jitter)
+    except ValueError as e:
+        if str(p) in str(e):
+            raise
+        raise ValueError(f"{p}: {e}") from None
+
+
+def _series_from_table(table, p, *, column, time, dt, units, name, max_jitter) -> Series:
     it = table.resolve(time, "time") if time is not None else table.find(_TIME_NAMES)
     if column is not None:
         ic = table.resolve(column, "value")
