@@ -2,11 +2,12 @@
 equals an uninterrupted run bit for bit.
 
 Run with ``PYTHONPATH=$PWD python -m pytest -m soak tests/soak -s`` (minutes; skipped
-otherwise). ``FLOODJAX_SOAK_KILLS`` sets the number of kills (default 12) and
-``FLOODJAX_SOAK_SEED`` the seed of the kill times.
+otherwise). ``FLOODJAX_SOAK_KILLS`` sets the number of kills (default 12),
+``FLOODJAX_SOAK_SEED`` the seed of the kill times and ``FLOODJAX_SOAK_AVERAGE`` the work
+per point (default 10⁶ iterations).
 
 What it exercises, as a user would: ``python -m floodjax scan`` in a subprocess (the
-Hénon λ1 over a 40 × 10 grid in 50 chunks of 8 points, one JAX device so both runs use
+Hénon λ1 over a 40 × 10 grid in 100 chunks of 4 points, one JAX device so both runs use
 the same lanes), ``kill -9`` at a random moment (while compiling, computing, or writing
 a chunk), the same command again: it must take over the dead process's lock, trust no
 partial file, and compute only what is missing. At the end the assembled result equals
@@ -27,8 +28,11 @@ import pytest
 from floodjax.scan import load_scan
 
 ROOT = Path(__file__).resolve().parents[2]
+#: iterations averaged per point: sets the length of the run (FLOODJAX_SOAK_AVERAGE; the default makes the
+#: uninterrupted run take roughly 10-30 s on one CPU core)
+AVERAGE = os.environ.get("FLOODJAX_SOAK_AVERAGE", "1000000")
 ARGS = ["--model", "henon", "--x", "a:1.0:1.4:40", "--y", "b:0.2:0.3:10", "--quantity", "lambda1",
-        "--transient", "1000", "--average", "50000", "--chunk-size", "8", "--plot", "", "--quiet"]
+        "--transient", "1000", "--average", AVERAGE, "--chunk-size", "4", "--plot", "", "--quiet"]
 
 
 def _cmd(out: Path):
