@@ -25,8 +25,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..flow import DEFAULT_OPTIONS, IntegratorOptions
-from ..models.base import AbstractFlowModel, params_are_concrete
+from ..flow import DEFAULT_OPTIONS, IntegratorOptions, check_time
+from ..models.base import AbstractFlowModel
 from ..poincare import MapFn, _check_n, _with_status, iterate, make_map, map_and_jacobian, resolve_period, validate_once
 from ..poincare import orbit as map_orbit
 from ..status import Status, raise_if_failed, status_message
@@ -305,12 +305,13 @@ def _newton_arrays(tol, max_iter, max_step):
 
 
 def _check_newton_args(tol, max_iter, max_step):
-    if not (tol > 0):
-        raise ValueError(f"tol must be > 0, got {tol!r}")
-    if not (isinstance(max_iter, int) and max_iter >= 1):
+    for name, v in (("tol", tol), ("max_step", max_step)):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise TypeError(f"{name} must be a number, got {type(v).__name__}")
+        if not (0 < v < math.inf):
+            raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+    if isinstance(max_iter, bool) or not (isinstance(max_iter, (int, np.integer)) and max_iter >= 1):
         raise ValueError(f"max_iter must be an integer >= 1, got {max_iter!r}")
-    if not (max_step > 0):
-        raise ValueError(f"max_step must be > 0, got {max_step!r}")
 
 
 def find_periodic_orbit(
@@ -348,13 +349,14 @@ def find_periodic_orbit(
     """
     N = _check_n(period)
     _check_newton_args(tol, max_iter, max_step)
+    check_time(t0, "t0")
     params = model.default_params() if params is None else params
     if u_guess is None:
         u_guess = model.rest_state(params)
+    if not isinstance(u_guess, jax.core.Tracer):
+        model.check_state(u_guess, "u_guess")
     u_guess = jnp.asarray(u_guess, dtype=jnp.float64)
     validate_once(model, params)
-    if params_are_concrete(params):
-        model.check_state(u_guess)
     if not (isinstance(n_warmup, int) and n_warmup >= 0):
         raise ValueError(f"n_warmup must be an integer >= 0, got {n_warmup!r}")
     t0a = jnp.asarray(t0, jnp.float64)

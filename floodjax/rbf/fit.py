@@ -115,6 +115,7 @@ import numpy as np
 import optax
 from jaxtyping import ArrayLike, Float
 
+from ..models.base import as_real_array
 from ..status import Status, status_name
 from ..timeseries import delay_embed
 from ..timeseries.records import Series
@@ -677,7 +678,7 @@ def _build_snapshots(snaps, static, Ztr, ttr, smoothing, projected):
 
 # ============================================================================ driver
 def _prepare(x, dim, lag, opts: FitOptions):
-    x = np.asarray(x, dtype=np.float64)
+    x = as_real_array(x, "x")
     if x.ndim != 1:
         raise ValueError(f"x must be a 1-d series, got shape {x.shape}")
     h = opts.horizon

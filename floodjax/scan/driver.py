@@ -16,9 +16,9 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import ArrayLike
 
-from ..io import dumps
+from ..io import LockError, dumps
 from ..lyapunov.flow_kernel import default_state
-from ..models.base import AbstractFlowModel, AbstractMapModel, AbstractParams
+from ..models.base import AbstractFlowModel, AbstractMapModel, AbstractParams, as_real_array
 from ..status import FloodjaxError, Status
 from .quantities import ScanQuantity, make_quantity
 from .result import FORMAT, FORMAT_VERSION, ScanResult, assemble
@@ -38,8 +38,9 @@ def _grid_points(x, y):
     yv = np.asarray(yv, dtype=np.float64).ravel()
     if xn == yn:
         raise ValueError(f"the two grid axes must be different parameters, got {xn!r} twice")
-    if xv.size < 1 or yv.size < 1:
-        raise ValueError("grid axes must have at least one value each")
+    for n, v in ((xn, xv), (yn, yv)):
+        if v.size < 1:
+            raise ValueError(f"the grid axis {n!r} has no values (each axis needs at least one)")
     X, Y = np.meshgrid(xv, yv)  # (ny, nx)
     return {xn: X.ravel(), yn: Y.ravel()}, [(yn, yv), (xn, xv)], (yv.size, xv.size)
 
@@ -88,7 +89,7 @@ def _initial_states(model, base, u0, N: int):
     n = model.n_state
     if u0 is None:
         u0 = default_state(model, base) if isinstance(model, AbstractFlowModel) else np.zeros(n)
-    u0 = np.asarray(u0, dtype=np.float64)
+    u0 = as_real_array(u0, "u0")
     if not np.all(np.isfinite(u0)):
         raise ValueError("u0 must be finite")
     if u0.shape == (n,):
@@ -250,6 +251,7 @@ def parameter_scan(
     callback: Optional[Callable[[dict], None]] = None,
     devices: Optional[Sequence] = None,
     throw: bool = False,
+    lock_wait: float = 0.0,
 ) -> ScanResult:
     """Evaluate a per-point quantity over a parameter grid or a batch of parameter sets.
 
@@ -289,14 +291,20 @@ def parameter_scan(
       reads and writes `path`; see docs/lyapunov.md, "Several hosts").
     - `throw`: raise :class:`~floodjax.status.FloodjaxError` after the scan (saved and
       complete) if any point failed, naming how many and the first one.
+    - `lock_wait`: with `path`, seconds to wait when another process is writing the
+      same directory (its lock file ``floodjax.lock``; 0: refuse at once,
+      ``math.inf``: wait). A lock left by a killed process is taken over with a
+      ``RuntimeWarning`` (:func:`floodjax.io.lock_directory`).
 
     **Returns** a :class:`~floodjax.scan.ScanResult`.
 
     **Raises** ``ValueError``/``TypeError`` for bad input (unknown parameter names,
     values out of range, a different scan already at `path`, `devices` spanning some
-    but not all processes) and
+    but not all processes),
     :class:`~floodjax.io.FileFormatError` (a damaged manifest at `path`, or a scan of
-    another format version there), before compiling.
+    another format version there) and :class:`~floodjax.io.LockError` (another live
+    process writes `path`), before compiling; :class:`~floodjax.io.WriteError` when a
+    chunk cannot be written (a full disk: the chunks saved before are intact).
     """
     if not isinstance(model, (AbstractFlowModel, AbstractMapModel)):
         raise TypeError(f"model must be a floodjax model, got {type(model).__name__}")
@@ -328,69 +336,77 @@ def parameter_scan(
         problem = None
         if writer:
             try:
-                store = ChunkStore.open(path, manifest, layout, outputs, overwrite=overwrite, writer=True)
+                store = ChunkStore.open(path, manifest, layout, outputs, overwrite=overwrite, writer=True,
+                                        lock_wait=lock_wait)
                 manifest = store.manifest
                 if resume and not overwrite:
                     done, damaged = store.finished_chunks()
-            except (ValueError, OSError) as e:  # FileFormatError is a ValueError
+            except (ValueError, OSError, LockError) as e:  # FileFormatError is a ValueError
                 problem = e
+                if store is not None:  # opened (and locked), then its chunks could not be read
+                    store.close()
+                    store = None
         if distributed and broadcast_from_writer(np.array(problem is not None, dtype=np.int32)):
             if problem is not None:
                 raise problem
             raise RuntimeError(f"parameter_scan: process 0 could not open the scan at {path} (see its error)")
         if problem is not None:
             raise problem
-    for c, data in done.items():
-        chunks.put(c, data)
-    skip = agree_on_done(set(done), layout.n_chunks, distributed)
-    if distributed and skip:  # process 0's finished chunks, on every process
-        chunks.results, chunks.status = broadcast_from_writer((chunks.results, chunks.status))
+    try:
+        for c, data in done.items():
+            chunks.put(c, data)
+        skip = agree_on_done(set(done), layout.n_chunks, distributed)
+        if distributed and skip:  # process 0's finished chunks, on every process
+            chunks.results, chunks.status = broadcast_from_writer((chunks.results, chunks.status))
 
-    kernel = _Kernel(model, quantity)
-    bar = _Progress(N, progress and writer)
-    done_points = sum(layout.bounds(c)[1] - layout.bounds(c)[0] for c in skip)
-    t_start = time.perf_counter()
-    computed = 0
-    bar.update(done_points, 0, 0.0)
-    for c in range(layout.n_chunks):
-        if c in skip:
-            continue
-        data = chunks.collect(c, _run_kernel(kernel, *chunks.inputs(c, base)))
-        if store is not None:
-            store.save_chunk(c, data)
-        lo, hi = layout.bounds(c)
-        done_points += hi - lo
-        computed += hi - lo
-        elapsed = time.perf_counter() - t_start
-        bar.update(done_points, computed, elapsed)
-        if callback is not None:
-            info = {"chunk": c, "n_chunks": layout.n_chunks, "done_points": done_points, "n_points": N,
-                    "elapsed_s": elapsed}
-            if not distributed:
-                callback(info)
+        kernel = _Kernel(model, quantity)
+        bar = _Progress(N, progress and writer)
+        done_points = sum(layout.bounds(c)[1] - layout.bounds(c)[0] for c in skip)
+        t_start = time.perf_counter()
+        computed = 0
+        bar.update(done_points, 0, 0.0)
+        for c in range(layout.n_chunks):
+            if c in skip:
                 continue
-            # a callback that raises on one process stops every process after this chunk
-            try:
-                callback(info)
-                stop = None
-            except Exception as e:
-                stop = e
-            raised = any_process(stop is not None)
-            if stop is not None:
-                raise stop
-            if raised.any():
-                raise RuntimeError(f"parameter_scan stopped after chunk {c}: the callback raised on process(es) "
-                                   f"{np.nonzero(raised)[0].tolist()}; run the scan again to resume")
-    elapsed = time.perf_counter() - t_start
-    pps = computed / elapsed if elapsed > 0 and computed else None
-    manifest = dict(manifest, timing={"computed_points": computed, "elapsed_s": elapsed, "points_per_s": pps,
-                                      "devices": [str(d) for d in devices]})
-    stats = {"wall_time_s": elapsed, "n_points": N, "computed_points": computed, "n_chunks": layout.n_chunks,
-             "points_per_s": pps, "n_steps_per_point": quantity.n_steps(model),
-             "devices": [str(d) for d in devices], "damaged_chunks": damaged}
-    res = assemble(chunks.results, chunks.status, shape, axes, pts, manifest, path, stats)
-    if store is not None:
-        store.finish(res)
+            data = chunks.collect(c, _run_kernel(kernel, *chunks.inputs(c, base)))
+            if store is not None:
+                store.save_chunk(c, data)
+            lo, hi = layout.bounds(c)
+            done_points += hi - lo
+            computed += hi - lo
+            elapsed = time.perf_counter() - t_start
+            bar.update(done_points, computed, elapsed)
+            if callback is not None:
+                info = {"chunk": c, "n_chunks": layout.n_chunks, "done_points": done_points, "n_points": N,
+                        "elapsed_s": elapsed}
+                if not distributed:
+                    callback(info)
+                    continue
+                # a callback that raises on one process stops every process after this chunk
+                try:
+                    callback(info)
+                    stop = None
+                except Exception as e:
+                    stop = e
+                raised = any_process(stop is not None)
+                if stop is not None:
+                    raise stop
+                if raised.any():
+                    raise RuntimeError(f"parameter_scan stopped after chunk {c}: the callback raised on process(es) "
+                                       f"{np.nonzero(raised)[0].tolist()}; run the scan again to resume")
+        elapsed = time.perf_counter() - t_start
+        pps = computed / elapsed if elapsed > 0 and computed else None
+        manifest = dict(manifest, timing={"computed_points": computed, "elapsed_s": elapsed, "points_per_s": pps,
+                                          "devices": [str(d) for d in devices]})
+        stats = {"wall_time_s": elapsed, "n_points": N, "computed_points": computed, "n_chunks": layout.n_chunks,
+                 "points_per_s": pps, "n_steps_per_point": quantity.n_steps(model),
+                 "devices": [str(d) for d in devices], "damaged_chunks": damaged}
+        res = assemble(chunks.results, chunks.status, shape, axes, pts, manifest, path, stats)
+        if store is not None:
+            store.finish(res)
+    finally:
+        if store is not None:
+            store.close()
     if throw:
         _raise_on_failures(res, model)
     return res

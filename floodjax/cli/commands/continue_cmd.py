@@ -26,6 +26,7 @@ from ..common import (
     progress,
     resolve_model_and_params,
 )
+from ...io import save_figure
 
 _TABLE = "continuation"
 
@@ -146,6 +147,8 @@ def start_state(model, params, system, args, period):
 def run(args) -> int:
     from ...continuation import ContinuationOptions, continue_branch
 
+    if args.warmup is not None and args.warmup < 0:
+        raise CLIError(f"--warmup must be an integer >= 0, got {args.warmup}")
     model, params, cfg_all = resolve_model_and_params(args)
     cfg = cfg_all.get(_TABLE, {})
     if not isinstance(cfg, dict):
@@ -165,8 +168,8 @@ def run(args) -> int:
     try:
         params = params.replace(**{name: float(start)})
         model.validate(params)
-    except ValueError as e:
-        raise CLIError(str(e)) from None
+    except (TypeError, ValueError) as e:
+        raise CLIError(f"--start {start!r}: {e}") from None
     period = int(_option(args, cfg, "period", default=1))
     symmetric = bool(args.symmetric or cfg.get("symmetric", False))
     opt_kw = {}
@@ -217,7 +220,7 @@ def run(args) -> int:
         ax = plot_branch(branch, state)
         ax.set_title(f"period-{branch.solution_period} branch of {type(model).__name__} in {name}")
         ax.figure.tight_layout()
-        ax.figure.savefig(args.plot, dpi=130)
+        save_figure(ax.figure, args.plot, dpi=130)
         plt.close(ax.figure)
         fig_path = str(args.plot)
     summary = branch.summary()

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..common import (CLIError, add_json_argument, add_model_arguments, parse_assignments, print_json, progress,
                       resolve_model_and_params)
+from ...io import save_figure
 
 
 def register(sub):
@@ -154,6 +155,17 @@ def run(args) -> int:
         rrmse_curve,
         save_network,
     )
+    # the analysis options are checked before anything is read or fitted
+    if args.dt is not None and not (0 < args.dt < float("inf")):
+        raise CLIError(f"--dt must be a finite sampling interval > 0 [s], got {args.dt!r}")
+    if not (0 < args.level < float("inf")):
+        raise CLIError(f"--level must be a finite RRMSE level > 0, got {args.level!r}")
+    for name, low in (("free_run", 1), ("rrmse_steps", 1), ("rrmse_starts", 1), ("transient", 0), ("average", 1),
+                      ("neighbours", 1), ("refine_steps", 1), ("patience", 1), ("dim", 1), ("lag", 1), ("horizon", 1),
+                      ("centres", 1), ("train", 1), ("validation", 1), ("stride", 1), ("start", 0)):
+        v = getattr(args, name)
+        if v is not None and v < low:
+            raise CLIError(f"--{name.replace('_', '-')} must be an integer >= {low}, got {v}")
     from ...timeseries import read_series
     from ...rbf import paper
     from ...status import Status
@@ -245,16 +257,16 @@ def run(args) -> int:
         ax = plot_free_run(run_, data=x[: fit.last_sample + 1], title=f"free run of the RBF network ({args.free_run} "
                            "iterations) over the reconstructed attractor")
         figs["free_run"] = str(args.plot_dir / "rbf_free_run.png")
-        ax.figure.savefig(figs["free_run"], dpi=130)
+        save_figure(ax.figure, figs["free_run"], dpi=130)
         ax = plot_rrmse([curve, base], x_units="seconds" if dt else "steps", title="prediction error (RRMSE)")
         figs["rrmse"] = str(args.plot_dir / "rbf_rrmse.png")
         ax.figure.tight_layout()
-        ax.figure.savefig(figs["rrmse"], dpi=130)
+        save_figure(ax.figure, figs["rrmse"], dpi=130)
         ax = plot_rbf_spectrum(spec, title="Lyapunov spectrum of the fitted map",
                                **({} if comparison is None else dict(units="per_sample", **_references(comparison))))
         figs["spectrum"] = str(args.plot_dir / "rbf_spectrum.png")
         ax.figure.tight_layout()
-        ax.figure.savefig(figs["spectrum"], dpi=130)
+        save_figure(ax.figure, figs["spectrum"], dpi=130)
         result["figures"] = figs
     if args.save is not None:
         save_network(args.save, net, info={"fit": result["fit"], "file": str(args.file)})
