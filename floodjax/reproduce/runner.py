@@ -224,7 +224,8 @@ def reproduce(
     only those run now (so ``--only`` adds to an existing report).
 
     **Returns** a :class:`Reproduction`. **Raises** ``ValueError`` for an unknown preset or
-    job id (before computing anything).
+    job id (before computing anything); :class:`~floodjax.io.LockError` when another live
+    process writes `out`.
     """
     if preset not in PRESETS:
         raise ValueError(f"preset must be one of {', '.join(PRESETS)}, got {preset!r}")
@@ -246,43 +247,52 @@ def reproduce(
             jobs = [j for j in jobs if j.id in keep]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    bar = _Progress(jobs, quick, progress)
-    t0 = time.perf_counter()
-    records = {}
-    for i, job in enumerate(jobs):
-        folder = out / job.id
-        digest = input_hash(job, preset=preset, quick=quick)
-        rec = None if force else _reusable(folder, digest)
-        if rec is not None:
-            rec = dict(rec, ran=False, selected=True)
-            bar.line(i + 1, f"{job.id}: unchanged, reused ({rec['wall_s']:.1f} s when computed)")
-        else:
-            bar.line(i, f"{job.id}: running ({job.title})")
-            rec = dict(_run_one(job, folder, preset=preset, quick=quick, digest=digest), ran=True, selected=True)
-            bar.finished(job, rec["wall_s"], True)
-            state = "done" if rec["status"] == "ok" else f"FAILED ({rec['error']})"
-            bar.line(i + 1, f"{job.id}: {state} in {rec['wall_s']:.1f} s")
-        records[job.id] = rec
-        if on_job is not None:
-            on_job(rec)
-    from .report import write_report
+    from ..io import lock_directory
 
-    # jobs not run now but present in `out` with this preset and mode stay in the report
-    for jid, job in catalogue.items():
-        if jid in records:
-            continue
-        rec = _reusable(out / jid, input_hash(job, preset=preset, quick=quick))
-        if rec is not None:
-            records[jid] = dict(rec, ran=False, selected=False)
-    ordered = tuple(records[k] for k in catalogue if k in records)
-    wall = time.perf_counter() - t0
-    md, html = write_report(out, ordered, preset=preset, quick=quick, wall_s=wall)
-    result = Reproduction(out=out, records=ordered, index_md=md, index_html=html, summary_json=out / "summary.json",
-                          wall_s=wall)
-    from ..io import write_json
+    # one writer per report folder: a second `floodjax reproduce` on the same folder
+    # refuses (LockError naming the owner); a lock left by a killed run is taken over
+    lock = lock_directory(out)
+    try:
+        bar = _Progress(jobs, quick, progress)
+        t0 = time.perf_counter()
+        records = {}
+        for i, job in enumerate(jobs):
+            folder = out / job.id
+            digest = input_hash(job, preset=preset, quick=quick)
+            rec = None if force else _reusable(folder, digest)
+            if rec is not None:
+                rec = dict(rec, ran=False, selected=True)
+                bar.line(i + 1, f"{job.id}: unchanged, reused ({rec['wall_s']:.1f} s when computed)")
+            else:
+                bar.line(i, f"{job.id}: running ({job.title})")
+                rec = dict(_run_one(job, folder, preset=preset, quick=quick, digest=digest), ran=True, selected=True)
+                bar.finished(job, rec["wall_s"], True)
+                state = "done" if rec["status"] == "ok" else f"FAILED ({rec['error']})"
+                bar.line(i + 1, f"{job.id}: {state} in {rec['wall_s']:.1f} s")
+            records[job.id] = rec
+            lock.refresh()
+            if on_job is not None:
+                on_job(rec)
+        from .report import write_report
 
-    write_json(result.summary_json, result.to_dict())
-    return result
+        # jobs not run now but present in `out` with this preset and mode stay in the report
+        for jid, job in catalogue.items():
+            if jid in records:
+                continue
+            rec = _reusable(out / jid, input_hash(job, preset=preset, quick=quick))
+            if rec is not None:
+                records[jid] = dict(rec, ran=False, selected=False)
+        ordered = tuple(records[k] for k in catalogue if k in records)
+        wall = time.perf_counter() - t0
+        md, html = write_report(out, ordered, preset=preset, quick=quick, wall_s=wall)
+        result = Reproduction(out=out, records=ordered, index_md=md, index_html=html, summary_json=out / "summary.json",
+                              wall_s=wall)
+        from ..io import write_json
+
+        write_json(result.summary_json, result.to_dict())
+        return result
+    finally:
+        lock.release()
 
 
 __all__ = ["Reproduction", "input_hash", "job_inputs", "reproduce"]
