@@ -84,7 +84,7 @@ def api_markdown() -> str:
         "",
         "Generated from the docstrings by `python -m floodjax.docs_api` (do not edit by hand;",
         "`tests/test_docs.py` fails when this page is stale). Each entry gives the signature and",
-        "the first paragraph of the docstring; `help(floodjax.NAME)` shows the rest.",
+        "the first paragraph of the docstring; Python's `help()` on the object shows the rest.",
         "",
     ]
     groups = public_names()
