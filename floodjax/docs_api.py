@@ -23,6 +23,12 @@ from pathlib import Path
 __all__ = ["api_markdown", "public_names", "main"]
 
 _ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")
+_ROLE = re.compile(r":(?:func|class|meth|data|mod|attr|exc|obj):`(~?)([\w.]+)`")
+
+
+def _markdown_roles(text: str) -> str:
+    """Sphinx cross-reference roles as Markdown code spans (``:func:`~a.b.c``` -> ```c```)."""
+    return _ROLE.sub(lambda m: f"`{m.group(2).rsplit('.', 1)[-1] if m.group(1) else m.group(2)}`", text)
 _DEFAULT_PATH = Path(__file__).resolve().parents[1] / "docs" / "api.md"
 
 
@@ -72,8 +78,10 @@ def _first_paragraph(obj: object) -> str:
     if not doc:
         return "*(no docstring)*"
     doc = inspect.cleandoc(doc)
+    if isinstance(obj, type) and doc.startswith(f"{obj.__name__}("):
+        return "*(no docstring)*"  # the signature dataclasses write when a class has none
     para = doc.split("\n\n", 1)[0].strip()
-    return _ADDRESS.sub("", " ".join(line.strip() for line in para.splitlines()))
+    return _markdown_roles(_ADDRESS.sub("", " ".join(line.strip() for line in para.splitlines())))
 
 
 def api_markdown() -> str:
