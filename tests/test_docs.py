@@ -1,6 +1,7 @@
 """The documentation cannot rot: the tutorial's code runs, its shell lines parse, the API
 reference is up to date and every dotted name the docs mention exists."""
 
+import functools
 import importlib
 import os
 import re
@@ -123,6 +124,7 @@ def _resolve(dotted):
     return obj
 
 
+@functools.lru_cache(maxsize=None)
 def _format_ids():
     """File-format identifiers (``"format": "floodjax.rbf_network"``): string literals of
     floodjax's source that look like dotted names but name a file format, not an object."""
@@ -185,3 +187,17 @@ def test_relative_links_exist(page):
         if not (page.parent / target.split("#", 1)[0]).exists():
             missing.append(target)
     assert not missing, f"{page.name} links to missing files: {missing}"
+
+
+def test_source_docstrings_name_existing_objects():
+    """The dotted ``floodjax.X.Y`` names in floodjax's own source (docstrings, comments,
+    messages) and in examples/ resolve as well: the API reference is built from them."""
+    broken = []
+    files = [*sorted((ROOT / "floodjax").rglob("*.py")), *sorted((ROOT / "examples").glob("*.py"))]
+    for path in files:
+        for ref in sorted(_references(path.read_text(encoding="utf-8"))):
+            try:
+                _resolve(ref)
+            except (ImportError, AttributeError) as e:
+                broken.append(f"{path.relative_to(ROOT)}: {ref} ({type(e).__name__})")
+    assert not broken, "names that do not exist: " + "; ".join(broken)
