@@ -56,6 +56,24 @@ def public_names() -> dict[str, list[tuple[str, object]]]:
     return groups
 
 
+class _Annotation:
+    """A postponed (string) annotation shown as written, without the quotes of its repr."""
+
+    def __init__(self, text: str):
+        self.text = text
+
+    def __repr__(self) -> str:
+        return self.text
+
+
+def _unquoted(sig: inspect.Signature) -> inspect.Signature:
+    def fix(a):
+        return _Annotation(a) if isinstance(a, str) else a
+
+    params = [p.replace(annotation=fix(p.annotation)) for p in sig.parameters.values()]
+    return sig.replace(parameters=params, return_annotation=fix(sig.return_annotation))
+
+
 def _signature(name: str, obj: object) -> str:
     short = name.rsplit(".", 1)[-1]
     if isinstance(obj, type) and issubclass(obj, enum.Enum):
@@ -63,7 +81,7 @@ def _signature(name: str, obj: object) -> str:
         return f"enum {short}: {members}"
     if isinstance(obj, type) or callable(obj):
         try:
-            sig = str(inspect.signature(obj))
+            sig = str(_unquoted(inspect.signature(obj)))
         except (TypeError, ValueError):
             sig = "(...)"
         kind = "class " if isinstance(obj, type) else ""
@@ -72,9 +90,12 @@ def _signature(name: str, obj: object) -> str:
 
 
 def _first_paragraph(obj: object) -> str:
-    if not (isinstance(obj, type) or callable(obj)) or isinstance(obj, enum.Enum):
+    if isinstance(obj, str):  # a module's docstring
+        doc = obj
+    elif not (isinstance(obj, type) or callable(obj)) or isinstance(obj, enum.Enum):
         return ""
-    doc = obj.__doc__ if isinstance(obj, type) else inspect.getdoc(obj)
+    else:
+        doc = obj.__doc__ if isinstance(obj, type) else inspect.getdoc(obj)
     if not doc:
         return "*(no docstring)*"
     doc = inspect.cleandoc(doc)
@@ -100,6 +121,10 @@ def api_markdown() -> str:
     lines.append("")
     for group, entries in groups.items():
         lines += [f"## {group}", ""]
+        if not group.startswith("floodjax ("):
+            intro = _first_paragraph(importlib.import_module(group).__doc__)
+            if intro:
+                lines += [intro, ""]
         for dotted, obj in entries:
             lines.append(f"### `{dotted}`")
             lines.append("")
