@@ -105,6 +105,17 @@ def _first_paragraph(obj: object) -> str:
     return _markdown_roles(_ADDRESS.sub("", " ".join(line.strip() for line in para.splitlines())))
 
 
+def environment_stamp() -> str:
+    """The line of ``docs/api.md`` naming the Python and library versions it was generated
+    with: signatures show default values' reprs and Python's formatting, which other
+    versions may print differently."""
+    import platform
+    from importlib.metadata import version
+
+    libs = ", ".join(f"{m} {version(m)}" for m in ("jax", "diffrax", "equinox", "optax", "numpy"))
+    return f"Generated with Python {platform.python_version()}, {libs}."
+
+
 def api_markdown() -> str:
     """The text of ``docs/api.md``: every public name with its signature and the first
     paragraph of its docstring, grouped by module (see :func:`public_names`)."""
@@ -114,6 +125,8 @@ def api_markdown() -> str:
         "Generated from the docstrings by `python -m floodjax.docs_api` (do not edit by hand;",
         "`tests/test_docs.py` fails when this page is stale). Each entry gives the signature and",
         "the first paragraph of the docstring; Python's `help()` on the object shows the rest.",
+        "",
+        environment_stamp(),
         "",
     ]
     groups = public_names()

@@ -83,10 +83,15 @@ def test_other_pages_shell_lines_parse(page):
 
 
 def test_api_reference_is_up_to_date():
-    """docs/api.md is what `python -m floodjax.docs_api` generates now (regenerated in memory)."""
-    from floodjax.docs_api import api_markdown
+    """docs/api.md is what `python -m floodjax.docs_api` generates now (regenerated in memory).
+    Compared only where Python and the libraries are the versions the page names (their
+    reprs of default values and signature formatting can differ): elsewhere skipped, saying
+    so."""
+    from floodjax.docs_api import api_markdown, environment_stamp
 
     current = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
+    if environment_stamp() not in current:
+        pytest.skip(f"docs/api.md was generated in another environment (this one: {environment_stamp()})")
     assert current == api_markdown(), "docs/api.md is stale: run `python -m floodjax.docs_api`"
 
 

@@ -121,6 +121,8 @@ class Duffing(AbstractFlowModel):
 
 # ----------------------------------------------------------------------------- Lorenz
 class LorenzParams(AbstractParams):
+    """Parameters of the Lorenz system (Lorenz 1963): σ, ρ, β (classic chaotic set 10, 28, 8/3)."""
+
     sigma: jnp.ndarray = param_field()
     rho: jnp.ndarray = param_field()
     beta: jnp.ndarray = param_field()
@@ -143,6 +145,8 @@ class Lorenz(AbstractFlowModel):
 
 # ----------------------------------------------------------------------------- maps
 class HenonParams(AbstractParams):
+    """Parameters of the Hénon map (Hénon 1976): a, b (classic chaotic set 1.4, 0.3)."""
+
     a: jnp.ndarray = param_field()
     b: jnp.ndarray = param_field()
 
@@ -171,6 +175,8 @@ class Henon(AbstractMapModel):
 
 
 class LogisticParams(AbstractParams):
+    """Parameter r of the logistic map x ↦ r x (1 − x)."""
+
     r: jnp.ndarray = param_field()
 
 
