@@ -328,6 +328,7 @@ def adaptive_step_solve(
     atol: float,
     max_steps: int,
     dt0=None,
+    h_max=None,
     safety: float = 0.9,
     factor_min: float = 0.2,
     factor_max: float = 10.0,
@@ -336,16 +337,37 @@ def adaptive_step_solve(
     """Integrate from t0 to t1 with the fused stages and adaptive steps; return
     ``(y(t1), status, n_steps)``.
 
-    Error control as in Hairer, Nørsett & Wanner (*Solving ODEs I*, §II.4): the embedded
-    error estimate of the tableau, the RMS norm of ``err / (atol + rtol·max(|y0|, |y1|))``,
-    acceptance when it is ≤ 1, and the step factor ``safety · err^(−1/q)`` (q the error
-    order) clipped to [factor_min, factor_max] (after a rejection, at most `safety`). A step
-    with a non-finite result is rejected and shrunk. The step-size decisions are excluded
-    from differentiation (``lax.stop_gradient``), so forward-mode derivatives are the exact
-    derivatives of the numerical map for its step sequence, as with diffrax's controllers.
-    Only the final state is kept (this is the Poincaré map's kernel: no dense output).
-    Statuses: SUCCESS, MAX_STEPS_REACHED, INTEGRATION_FAILED (step underflow), NONFINITE.
-    `rolled`: the stages of each step in a loop (:func:`rk_step`, ``rolled=True``).
+    Error control as in Hairer, Nørsett & Wanner (*Solving ODEs I*, 2nd ed., §II.4,
+    "Automatic step size control"): the embedded error estimate of the tableau, the RMS
+    norm of ``err / (atol + rtol·max(|y0|, |y1|))``, acceptance when it is ≤ 1, and the
+    step factor ``safety · err^(−1/q)`` (q the error order) clipped to
+    [factor_min, factor_max] (after a rejection, at most `safety`), and every step at most
+    `h_max` (HNW's h_max). The step-size decisions are excluded from differentiation
+    (``lax.stop_gradient``), so forward-mode derivatives are the exact derivatives of the
+    numerical map for its step sequence, as with diffrax's controllers. Only the final
+    state is kept (this is the Poincaré map's kernel: no dense output).
+
+    Why `h_max` matters: the error estimate measures the error of the *state* only. Where
+    it vanishes (an exact equilibrium with no forcing, a state the field leaves constant)
+    the factor stays at `factor_max` and without a cap the step grows to the whole
+    interval: the state is still exact, but its derivative (the monodromy matrix that
+    ``jax.jacfwd`` computes through the solve, hence Floquet multipliers and Newton steps)
+    is the derivative of a handful of huge steps and can be wrong by orders of magnitude.
+    :func:`integrate` therefore caps the step at :data:`ADAPTIVE_H_MAX_FRACTION` of the
+    forcing period for a forced model.
+
+    **Arguments** (besides the field `f`, `t0`, `t1` [s], `y0`, `args`, the tableau `tab`)
+
+    - `rtol`, `atol`, `max_steps`, `dt0`: as in :class:`IntegratorOptions`.
+    - `h_max`: the largest step [s] (``None``: |t1 − t0|).
+    - `safety`, `factor_min`, `factor_max`: HNW's fac, facmin, facmax.
+    - `rolled`: the stages of each step in a loop (:func:`rk_step`, ``rolled=True``).
+
+    **Returns** ``(y1, status, n_steps)``. Statuses: SUCCESS; MAX_STEPS_REACHED;
+    INTEGRATION_FAILED (step underflow); NONFINITE, at once, for the first step whose
+    result or error estimate is not finite (the field returned NaN/inf, e.g. the state
+    left the model's valid range): the solve stops there (``y1`` is the last finite
+    state) instead of shrinking the step until `max_steps`.
     """
     if tab.b_error is None or tab.error_order is None:
         raise ValueError("adaptive steps need a solver with an embedded error estimate")
@@ -360,7 +382,8 @@ def adaptive_step_solve(
         h0 = jax.lax.stop_gradient(jnp.clip(h0, 1e-12 * jnp.abs(span), jnp.abs(span)))
     else:
         h0 = jnp.minimum(jnp.asarray(dt0, dtype=jnp.float64), span)
-    h0 = jnp.asarray(h0, dtype=jnp.float64)
+    hmax = jnp.abs(span) if h_max is None else jax.lax.stop_gradient(jnp.asarray(h_max, dtype=jnp.float64))
+    h0 = jnp.minimum(jnp.asarray(h0, dtype=jnp.float64), hmax)
 
     def cond(c):
         t, y, h, n, status = c
@@ -371,19 +394,25 @@ def adaptive_step_solve(
         h_try = jnp.minimum(h, t1 - t)
         last = h >= t1 - t
         y1, err = rk_step(f, t, y, h_try, args, tab, with_error=True, rolled=rolled)
-        scale = atol + rtol * jnp.maximum(jnp.abs(y), jnp.abs(y1))
-        e = jnp.sqrt(jnp.mean((err / scale) ** 2))
-        e = jax.lax.stop_gradient(jnp.where(jnp.all(jnp.isfinite(y1)), e, jnp.inf))
-        accept = e <= 1.0
+        # the controller sees primal values only: no tangent of the norm is formed (its
+        # sqrt at an exact zero error would have an infinite derivative)
+        y_p, y1_p, err_p = jax.lax.stop_gradient((y, y1, err))
+        scale = atol + rtol * jnp.maximum(jnp.abs(y_p), jnp.abs(y1_p))
+        e = jnp.sqrt(jnp.mean((err_p / scale) ** 2))
+        finite = jnp.all(jnp.isfinite(y1_p)) & jnp.isfinite(e)
+        accept = finite & (e <= 1.0)
         fac = jnp.where(e == 0.0, factor_max, safety * jnp.power(jnp.maximum(e, 1e-300), -1.0 / q))
         fac = jnp.clip(fac, factor_min, jnp.where(accept, factor_max, safety))
-        fac = jnp.where(jnp.isfinite(e), fac, factor_min)
-        h_next = jax.lax.stop_gradient(h_try * fac)
+        h_next = jax.lax.stop_gradient(jnp.minimum(h_try * fac, hmax))
         t_new = jnp.where(accept, jnp.where(last, t1, t + h_try), t)
         y_new = jnp.where(accept, y1, y)
         done = accept & last
-        underflow = (~accept) & (h_next <= 1e-14 * jnp.maximum(jnp.abs(t), jnp.abs(span)))
-        status = jnp.where(done, Status.SUCCESS, jnp.where(underflow, Status.INTEGRATION_FAILED, -1))
+        underflow = finite & (~accept) & (h_next <= 1e-14 * jnp.maximum(jnp.abs(t), jnp.abs(span)))
+        status = jnp.where(
+            done,
+            Status.SUCCESS,
+            jnp.where(~finite, Status.NONFINITE, jnp.where(underflow, Status.INTEGRATION_FAILED, -1)),
+        )
         return (t_new, y_new, h_next, n + 1, status.astype(jnp.int32))
 
     init = (jnp.asarray(t0, dtype=jnp.float64), y0, h0, jnp.asarray(0, jnp.int32), jnp.asarray(-1, jnp.int32))
@@ -391,6 +420,25 @@ def adaptive_step_solve(
     status = jnp.where(status == -1, Status.MAX_STEPS_REACHED, status)
     status = jnp.where((status == Status.SUCCESS) & ~jnp.all(jnp.isfinite(y)), Status.NONFINITE, status)
     return y, status.astype(jnp.int32), n
+
+
+#: the adaptive fused solve's largest step as a fraction of the forcing period (chosen;
+#: Hairer, Nørsett & Wanner I §II.4's h_max): where the embedded error estimate of the
+#: state vanishes (an unforced equilibrium) the steps would otherwise grow to the whole
+#: interval and the forward-mode monodromy matrix would be wrong (see
+#: :func:`adaptive_step_solve`); with this cap it matches expm(J T) to ~1e-10 on the
+#: linear oscillator and the flooded ship at rest (tests/test_flow_adaptive.py)
+ADAPTIVE_H_MAX_FRACTION = 1.0 / 32.0
+
+
+def adaptive_h_max(model: AbstractFlowModel, params):
+    """The step cap :func:`integrate` gives :func:`adaptive_step_solve`: the forcing
+    period × :data:`ADAPTIVE_H_MAX_FRACTION` for a forced model (traceable), ``None``
+    (no cap but the interval) for an autonomous one."""
+    omega = model.forcing_frequency(params)
+    if omega is None:
+        return None
+    return ADAPTIVE_H_MAX_FRACTION * 2.0 * jnp.pi / jnp.abs(jnp.asarray(omega, dtype=jnp.float64))
 
 
 def integrate(
@@ -438,6 +486,7 @@ def integrate(
             atol=options.atol,
             max_steps=options.max_steps,
             dt0=options.dt0,
+            h_max=adaptive_h_max(model, params),
             rolled=options.rolled,
         )
         return jnp.where(status == Status.SUCCESS, u1, jnp.nan), status
