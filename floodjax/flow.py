@@ -63,7 +63,9 @@ class IntegratorOptions(eqx.Module):
       supports forward-mode differentiation (``jax.jacfwd``, ``jax.jvp``); for reverse
       mode (``jax.grad``) set ``fused=False`` and a reverse-mode ``adjoint``, or use fixed
       steps (the fixed-step kernel supports both modes). ``simulate`` always uses
-      ``diffrax.diffeqsolve``.
+      ``diffrax.diffeqsolve``. The fused adaptive steps are at most
+      (forcing period) × :data:`ADAPTIVE_H_MAX_FRACTION` (T/32), so monodromy matrices
+      are right at unforced equilibria too (:func:`adaptive_step_solve`).
     - `rolled`: with `fused`, run the Runge–Kutta stages of each step in a loop instead of
       unrolled (:func:`rk_step`, ``rolled=True``): the same arithmetic up to the order of
       summation (~1e-15 per step), several times less to trace and compile, about 2.4×

@@ -31,6 +31,16 @@ def _expm_reference(model, params, u_eq):
     return scipy.linalg.expm(J * T)
 
 
+def _check_map_jacobian_at_rest(model, params, u_eq):
+    """Assert the adaptive `poincare_map(jacobian=True)` at the equilibrium `u_eq`
+    succeeds with ∂T/∂u0 = expm(J T) to 1e-8; return the reference."""
+    ref = _expm_reference(model, params, u_eq)
+    r = fj.poincare_map(model, params, u_eq, jacobian=True)
+    assert int(r.status) == Status.SUCCESS
+    np.testing.assert_allclose(np.asarray(r.jacobian), ref, rtol=0, atol=1e-8)
+    return ref
+
+
 def test_linear_oscillator_at_rest_monodromy_is_expm():
     """Unforced linear oscillator started at its equilibrium: the state error estimate is
     exactly 0 on every step. The forward-mode monodromy of the adaptive map must equal the
@@ -62,10 +72,7 @@ def test_flooded_ship_at_static_heel_monodromy_is_expm():
     m = fj.FloodedShip()
     p = fj.default_params(A1=0.0)
     u_eq = m.rest_state(p)
-    ref = _expm_reference(m, p, u_eq)
-    r = fj.poincare_map(m, p, u_eq, jacobian=True)
-    assert int(r.status) == Status.SUCCESS
-    np.testing.assert_allclose(np.asarray(r.jacobian), ref, rtol=0, atol=1e-8)
+    ref = _check_map_jacobian_at_rest(m, p, u_eq)
     orb = fj.find_periodic_orbit(m, p, u_eq)
     assert int(orb.status) == Status.SUCCESS
     np.testing.assert_allclose(np.asarray(orb.state), np.asarray(u_eq), atol=1e-10)
@@ -80,11 +87,8 @@ def test_box_ship_at_rest_multipliers_are_stable():
     linearisation, expm(J T), to 1e-8 (|μ| was 2914 before the cap)."""
     m = fj.BoxShip()
     p = m.default_params(A1=0.0)
-    u_eq = m.rest_state(p)
-    ref = _expm_reference(m, p, u_eq)
-    r = fj.poincare_map(m, p, u_eq, jacobian=True)
-    assert int(r.status) == Status.SUCCESS
-    np.testing.assert_allclose(np.asarray(r.jacobian), ref, rtol=0, atol=1e-8)
+    ref = _check_map_jacobian_at_rest(m, p, m.rest_state(p))
+    assert np.all(np.abs(np.linalg.eigvals(ref)) < 1.0)  # the reference itself is stable
 
 
 def test_step_cap_and_error_norm_derivative():
