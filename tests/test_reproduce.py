@@ -187,3 +187,15 @@ def test_bad_arguments():
         reproduce("unused", preset="tank")
     with pytest.raises(TypeError, match="quick must be a bool"):
         reproduce("unused", quick=1)
+
+
+def test_section2_rbf_jobs_run_in_quick_mode(tmp_path):
+    """Figs 5-7 (the RBF network on the synthetic record) run end to end in quick mode and
+    report their rows as synthetic: a guard on the seam between the reproduce jobs and the
+    RBF and time-series APIs (a renamed record attribute once failed all three)."""
+    from floodjax.reproduce import reproduce
+
+    res = reproduce(tmp_path, quick=True, only="fig5,fig6,fig7", progress=None)
+    assert [r["status"] for r in res.records] == ["ok", "ok", "ok"], [r.get("error") for r in res.records]
+    md = (tmp_path / "index.md").read_text()
+    assert "SYNTHETIC" in md or "synthetic" in md

@@ -2,7 +2,7 @@
 
 The paper's tank record (the box-shaped model in the towing tank, roll every 0.05 s) is
 not published. Every job here analyses :func:`floodjax.timeseries.synthetic_tank_record`
-(Figs 1–4) or :func:`floodjax.rbf.ship_roll_record` (Figs 5–7): the flooded ship with its
+(Figs 1–4) or :func:`floodjax.rbf.ship_record` (Figs 5–7): the flooded ship with its
 provisional coefficients at the chaotic point Ω = 3.5 rad/s, A0 = 1.0, A1 = 0.7 s⁻²,
 whatever preset the run uses. The paper's numbers are of the tank data; floodjax's are of
 the synthetic record: they are shown side by side with the verdict "synthetic data: not
@@ -42,12 +42,12 @@ def _tank_record(n_samples: int):
 
 @functools.lru_cache(maxsize=4)
 def _rbf_fit(n_samples: int, refine_steps: int):
-    from ..rbf import FitOptions, RefineOptions, fit_rbf, ship_roll_record
+    from ..rbf import FitOptions, RefineOptions, fit_rbf, ship_record
 
-    rec = ship_roll_record(int(n_samples))
+    rec = ship_record(int(n_samples))
     opts = FitOptions(n_centres=_paper.N_CENTRES, n_train=_paper.N_TRAIN, smoothing=_paper.SMOOTHING, stride=3,
                       refine=RefineOptions(max_steps=int(refine_steps)))
-    fit = fit_rbf(rec.values, _paper.DIM, _paper.LAG, options=opts, sampling_interval=rec.sampling_interval,
+    fit = fit_rbf(rec.values, _paper.DIM, _paper.LAG, options=opts, sampling_interval=rec.dt,
                   units=rec.units)
     return rec, fit, opts
 
@@ -189,7 +189,7 @@ def _fig6(ctx: JobContext) -> JobOutput:
     ll = LocalLinearPredictor.from_series(x, _paper.DIM, _paper.LAG, horizon=fit.network.horizon, rows=fit.train_rows,
                                           stride=opts.stride)
     base = rrmse_curve(ll, x, max_steps=steps, n_starts=starts, first=fit.first_unseen, level=0.5,
-                       sampling_interval=rec.sampling_interval)
+                       sampling_interval=rec.dt)
     fig, (ax,) = figure_panels(1, panel_size=(7.5, 5.0))
     plot_rrmse([net, base], ax=ax, x_units="samples", title="Fig. 6: RRMSE of the prediction (SYNTHETIC, unseen data)")
     s = net.summary()
@@ -227,7 +227,7 @@ def _fig7(ctx: JobContext) -> JobOutput:
     plot_rbf_spectrum(spec, ax=ax, units="per_second", reference=ref, reference_label="tangent flow {λ1, 0, λ2, λ3}",
                       title="Fig. 7: Lyapunov spectrum of the RBF network (SYNTHETIC)")
     rows = [Comparison(f"λ{i + 1} per sample", _paper.MODEL_SPECTRUM[i], float(spec.per_sample[i]), "1/sample",
-                       synthetic=True, note=f"tangent flow of the model ×Δt: {ref[i] * rec.sampling_interval:+.5f}")
+                       synthetic=True, note=f"tangent flow of the model ×Δt: {ref[i] * rec.dt:+.5f}")
             for i in range(_paper.DIM)]
     rows.append(Comparison("Lyapunov dimension D_L", _paper.MODEL_DIMENSION, float(spec.kaplan_yorke_dimension), "",
                            synthetic=True))
