@@ -440,3 +440,19 @@ def test_divergence_curve_says_when_it_has_not_saturated():
     assert dv.saturated and dv.note == "" and abs(dv.exponent - 0.419) < 0.1 * 0.419
     dl = divergence_exponent(lorenz_x(6000), dim=3, lag=8, max_steps=100, dt=0.01)
     assert not dl.saturated and "max_steps" in dl.note
+
+
+def test_data_spectrum_of_a_record_with_a_flat_stretch_fails_with_a_status():
+    """A record whose neighbours cannot span the embedding (here a long constant stretch,
+    as before the release of a decay test, followed by a quantised sine) gives singular
+    local fits: the spectrum ends NONFINITE with the count of those fits, not a LinAlgError
+    (found on the KVLCC2 decay record, which `floodjax analyze` used to stop on with
+    "Singular matrix")."""
+    from floodjax.status import Status
+    from floodjax.timeseries import data_lyapunov_spectrum
+
+    t = np.arange(3000) * 0.05
+    x = np.concatenate([np.zeros(1500), np.round(np.sin(1.3 * t[:1500]), 2)])
+    sp = data_lyapunov_spectrum(x, dim=4, lag=7, neighbours=35, dt=0.05)
+    assert sp.status == Status.NONFINITE
+    assert sp.n_ill_conditioned > 0 and np.all(np.isnan(sp.exponents))

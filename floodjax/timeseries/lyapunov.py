@@ -132,9 +132,15 @@ def local_jacobians(Y, ref, nbr, m):
     Q, R = np.linalg.qr(Yd)  # batched reduced QR: Yd = Q R, R (n, n)
     QtZ = np.einsum("pkn,pkl->pnl", Q, Zd)  # (P, n, n)
     # J^T = R^{-1} Q^T Z
+    diag = np.abs(np.diagonal(R, axis1=1, axis2=2))
+    # R is triangular: singular exactly where a diagonal entry is 0 (neighbours that do not
+    # span the embedding, e.g. repeated samples of a flat or quantised stretch of record);
+    # those fits are NaN (the spectrum then ends NONFINITE), never a LinAlgError
+    ok = diag.min(axis=1) > 0
+    JT = np.full(QtZ.shape, np.nan)
+    if ok.any():
+        JT[ok] = np.linalg.solve(R[ok], QtZ[ok])
     with np.errstate(divide="ignore", invalid="ignore"):
-        JT = np.linalg.solve(R, QtZ)
-        diag = np.abs(np.diagonal(R, axis1=1, axis2=2))
         cond = diag.max(axis=1) / diag.min(axis=1)
     return np.transpose(JT, (0, 2, 1)), cond
 

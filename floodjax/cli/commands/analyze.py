@@ -201,6 +201,11 @@ def run(args) -> int:
           f"{div.exponent_per_second:.4f} 1/s (Rosenstein, fit over {div.fit_range} samples)")
     if div.note:
         print(f"  (divergence: {div.note})")
+    if not ok:
+        print(f"  the spectrum failed ({spec.status.name}): {spec.n_ill_conditioned} of {spec.n_reference} local fits "
+              "are singular or ill-conditioned (neighbours that do not span the embedding: repeated or quantised "
+              "samples, a flat or decaying stretch of record, or noise-free periodic motion); try a larger --lag, a "
+              "smaller --dim, more --neighbours, or cut the record to its stationary part", file=sys.stderr)
     if figs:
         print("figures: " + ", ".join(figs.values()))
     return 0 if ok else 1
