@@ -17,6 +17,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("FLOODJAX_NO_CACHE", "1")
 
 import jax  # noqa: E402
+import pytest  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
@@ -29,3 +30,18 @@ try:
     settings.load_profile("floodjax")
 except ImportError:  # pragma: no cover
     pass
+
+
+@pytest.fixture(scope="module")
+def quick_env(tmp_path_factory):
+    """FLOODJAX_QUICK=1, MPLBACKEND=Agg and a fresh FLOODJAX_OUT folder for the examples run
+    in-process by one test module (restored afterwards); yields the output folder."""
+    out = tmp_path_factory.mktemp("examples_out")
+    old = {k: os.environ.get(k) for k in ("FLOODJAX_QUICK", "FLOODJAX_OUT", "MPLBACKEND")}
+    os.environ.update(FLOODJAX_QUICK="1", FLOODJAX_OUT=str(out), MPLBACKEND="Agg")
+    yield out
+    for k, v in old.items():
+        if v is None:
+            os.environ.pop(k, None)
+        else:
+            os.environ[k] = v

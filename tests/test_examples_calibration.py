@@ -5,7 +5,6 @@ The examples run in this process (runpy), so they share the flooded ship's compi
 continuation programs with the other example and continuation tests of the same session.
 """
 
-import os
 import runpy
 from pathlib import Path
 
@@ -13,18 +12,6 @@ import pytest
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
-
-@pytest.fixture(scope="module")
-def quick_env(tmp_path_factory):
-    out = tmp_path_factory.mktemp("calibration_examples_out")
-    old = {k: os.environ.get(k) for k in ("FLOODJAX_QUICK", "FLOODJAX_OUT", "MPLBACKEND")}
-    os.environ.update(FLOODJAX_QUICK="1", FLOODJAX_OUT=str(out), MPLBACKEND="Agg")
-    yield out
-    for k, v in old.items():
-        if v is None:
-            os.environ.pop(k, None)
-        else:
-            os.environ[k] = v
 
 
 def test_paper_calibration_file_loads():

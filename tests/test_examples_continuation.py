@@ -7,27 +7,13 @@ its figure and .npz file to a temporary directory; the test checks they exist an
 example found what it prints.
 """
 
-import os
 import runpy
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
-
-@pytest.fixture(scope="module")
-def quick_env(tmp_path_factory):
-    out = tmp_path_factory.mktemp("examples_out")
-    old = {k: os.environ.get(k) for k in ("FLOODJAX_QUICK", "FLOODJAX_OUT", "MPLBACKEND")}
-    os.environ.update(FLOODJAX_QUICK="1", FLOODJAX_OUT=str(out), MPLBACKEND="Agg")
-    yield out
-    for k, v in old.items():
-        if v is None:
-            os.environ.pop(k, None)
-        else:
-            os.environ[k] = v
 
 
 def _run(name):
