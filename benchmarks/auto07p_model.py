@@ -31,6 +31,7 @@ import os
 import re
 import resource
 import shutil
+import signal
 import subprocess
 import time
 from pathlib import Path
@@ -263,13 +264,18 @@ def run(exe: Path, workdir: Path, consts: str, start: Path | None = None, tag: s
     pr = subprocess.run([str(exe)], cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     wall, cpu = time.perf_counter() - t0, _cpu_children() - c0
     (workdir / f"out.{tag}").write_text(pr.stdout)
-    if pr.returncode != 0:
+    # AUTO-07p 0.9.2 sometimes aborts in the deallocation at the very end of a run
+    # (bvp.f90 CNRLBV, glibc "free(): invalid next size"; seen on curve runs, with analytic and
+    # difference Jacobians alike), after its b-, s- and d-files are complete: such a run is
+    # kept, marked `aborted_at_exit`, its time is the process CPU time (AUTO prints none)
+    aborted = pr.returncode == -signal.SIGABRT and "free()" in pr.stdout and (workdir / "fort.7").exists()
+    if pr.returncode != 0 and not aborted:
         raise RuntimeError(f"AUTO run {tag!r} failed (rc {pr.returncode}):\n{pr.stdout[-2000:]}")
     for unit, pre in (("fort.7", "b"), ("fort.8", "s"), ("fort.9", "d")):
         if (workdir / unit).exists():
             os.replace(workdir / unit, workdir / f"{pre}.{tag}")
     m = _TOTAL.findall(pr.stdout)
-    return dict(wall=wall, cpu=cpu, auto_time=float(m[-1]) if m else float("nan"), stdout=pr.stdout,
+    return dict(wall=wall, cpu=cpu, auto_time=float(m[-1]) if m else cpu, stdout=pr.stdout, aborted_at_exit=aborted,
                 b=workdir / f"b.{tag}", s=workdir / f"s.{tag}", d=workdir / f"d.{tag}")
 
 

@@ -23,9 +23,11 @@ printed with the load average):
 
 - AUTO: the whole job (writing the files, ``gfortran`` build against AUTO's library, every
   run), and the runs alone with the build done (best and worst of ``--repeat``); per point
-  from AUTO's own "Total Time" over the points in its b-files. AUTO's executable is run
-  directly (``fort.2`` constants, ``fort.3`` restart file), not through AUTO's Python
-  shell, whose start-up would add about a second per run;
+  from AUTO's own "Total Time" (wall clock) and from the processes' CPU time over the points
+  in its b-files. AUTO's executable is run directly (``fort.2`` constants, ``fort.3``
+  restart file: the lean route); the branch is also timed through AUTO's Python shell
+  (``autox`` with a ``run(e=..., c=...)`` script, its ``make`` building the executable), the
+  way its manual has users run it;
 - floodjax: the same commands as fresh processes, cold (an empty ``--cache-dir``: every
   program compiles) and cached (the same directory again), ``--plot ''`` (AUTO draws
   nothing either); per point from the commands' own ``stats`` (``step_time_s`` over
@@ -35,8 +37,10 @@ The bifurcation values of both are printed with their difference: the folds and 
 point on the branch, the seed branches' special points, the codimension-two points of the
 curves (AUTO's R1–R4 and the cusp, i.e. the fold curve's own fold) and floodjax curve points
 at which AUTO is asked for a point (``UZR`` at floodjax's Ω). AUTO's settings:
-``--ntst`` mesh intervals (default 40) of ``NCOL = 4`` Gauss collocation points,
-``EPSL = EPSU = 1e-10``, ``EPSS = 1e-9`` (location of special points); floodjax's: its
+``--ntst`` mesh intervals (default 40; 80 on the period-2 branch) of ``NCOL = 4`` Gauss
+collocation points, ``EPSL = EPSU = 1e-10``, ``EPSS = 1e-9`` on the branches and ``1e-7`` on
+the curves (location of special points; with 1e-9 AUTO-07p 0.9.2 turns back at the 1:1
+resonance of the fold curve and then aborts); floodjax's: its
 defaults (fixed-step Dopri8 at the steps per period of the model's accuracy table,
 Newton ``tol = 1e-11``, location ``locate_tol = 1e-10``).
 
@@ -116,6 +120,7 @@ def auto_job(work: Path, params: dict, *, ntst: int, curves: bool, uzr: dict | N
         r = am.run(exe, work, am.constants(**{**base, **c}), start=start, tag=tag)
         rows = am.read_b(r["b"]) if r["b"].exists() else []
         res["runs"][tag] = dict(wall=r["wall"], cpu=r["cpu"], auto_time=r["auto_time"], rows=rows,
+                                aborted_at_exit=r["aborted_at_exit"],
                                 cols=am.header_columns(r["b"]) if r["b"].exists() else [])
         return r, rows
 
@@ -125,8 +130,6 @@ def auto_job(work: Path, params: dict, *, ntst: int, curves: bool, uzr: dict | N
         # EPSS = 1e-7 on the curves: with 1e-9 AUTO-07p 0.9.2 aborts at the end of some curve runs
         # (heap corruption, "free(): invalid next size", with analytic and with difference Jacobians)
         curve_c = dict(NMX=400, DSMAX=0.05, EPSS=1e-7, RL0=0.0, RL1=0.85, UZSTOP={1: [0.0, 0.8], 2: [2.0, 5.0]})
-        if uzr:
-            curve_c["UZR"] = {2: sorted(uzr)}
         run("branch30", IRS=0, ISW=1, ICP=[1, 11], RL0=-1e-3, RL1=0.8,
             PAR={2: 3.0, 11: 2.0 * math.pi / 3.0})
         b30 = res["runs"]["branch30"]["rows"]
@@ -150,18 +153,48 @@ def auto_job(work: Path, params: dict, *, ntst: int, curves: bool, uzr: dict | N
         if pd2:
             starts.append(("I2", "branch30p2", pd2[0]["label"], 2 * ntst))
         for name, src, lab, nt in starts:
+            cc = dict(curve_c, UZR={2: sorted(uzr[name])}) if uzr and uzr.get(name) else curve_c
             # the start run generates the extended system's data (AUTO stops after a few steps)
-            _, rows0 = run(f"{name}_start", start=work / f"s.{src}", IRS=lab, ISW=2, ICP=[1, 2, 11], NTST=nt, **curve_c)
+            _, rows0 = run(f"{name}_start", start=work / f"s.{src}", IRS=lab, ISW=2, ICP=[1, 2, 11], NTST=nt, **cc)
             ep = [r for r in rows0 if r["label"] > 0 and abs(ty(r)) == 9]
             if not ep:
                 continue
             for sgn, d in ((1, "+"), (-1, "-")):
                 run(f"{name}{d}", start=work / f"s.{name}_start", IRS=ep[-1]["label"], ISW=2, ICP=[1, 2, 11], NTST=nt,
-                    **{**curve_c, "DS": sgn * 0.005})
+                    **{**cc, "DS": sgn * 0.005})
     res["wall"] = time.perf_counter() - t0
     res["cpu"] = _cpu_children() - c0
     res["auto_time"] = sum(r["auto_time"] for r in res["runs"].values())
     return res
+
+
+def auto_python_branch(work: Path, params: dict, *, ntst: int) -> dict | None:
+    """The branch job through AUTO's own Python shell, as its manual has users run it
+    (``autox ship.auto`` with ``run(e='ship', c='ship')``: AUTO's ``make`` builds the
+    executable on the first run), twice: with the build and with the build done. Wall and
+    CPU seconds of each process; ``None`` where ``autox`` is not installed."""
+    autox = shutil.which("autox")
+    if autox is None:
+        return None
+    work.mkdir(parents=True, exist_ok=True)
+    (work / "ship.f90").write_text(am.fortran_source(params))
+    c = {**auto_settings(ntst), "IRS": 0, "ISW": 1, "ICP": [1, 11], "RL0": -1e-3, "RL1": 0.8}
+    (work / "c.ship").write_text(am.constants(**c))
+    (work / "ship.auto").write_text("from auto import *\nr = run(e='ship', c='ship')\nsave(r, 'branch')\n")
+    env = dict(os.environ, AUTO_DIR=str(am.AUTO_DIR), OMP_NUM_THREADS="1")
+    env.pop("PYTHONPATH", None)
+    out = []
+    for _ in range(2):
+        c0, t0 = _cpu_children(), time.perf_counter()
+        p = subprocess.run([autox, "ship.auto"], cwd=work, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                           text=True)
+        out.append(dict(wall=time.perf_counter() - t0, cpu=_cpu_children() - c0, rc=p.returncode))
+    return dict(build=out[0], built=out[1])
+
+
+def best_of(jobs: list) -> dict:
+    """The repeat with the least AUTO time."""
+    return min(jobs, key=lambda r: r["auto_time"])
 
 
 def auto_codim2(res: dict) -> list[dict]:
@@ -172,7 +205,8 @@ def auto_codim2(res: dict) -> list[dict]:
         if tag.endswith("_start") or tag.startswith("branch"):
             continue
         cols = r["cols"]
-        i2 = cols.index("PAR(2)") - 4 if "PAR(2)" in cols else None
+        # the rows' values start at the PAR(1) column
+        i2 = cols.index("PAR(2)") - cols.index("PAR(1)") if "PAR(2)" in cols and "PAR(1)" in cols else None
         for row in r["rows"]:
             if row["label"] <= 0 or i2 is None:
                 continue
@@ -184,8 +218,10 @@ def auto_points(res: dict, prefix: str) -> int:
     return sum(len(r["rows"]) for t, r in res["runs"].items() if t.startswith(prefix) and not t.endswith("_start"))
 
 
-def auto_time(res: dict, prefix: str) -> float:
-    return sum(r["auto_time"] for t, r in res["runs"].items() if t.startswith(prefix))
+def auto_time(res: dict, prefix: str, key: str = "auto_time") -> float:
+    """AUTO's own Total Time (a wall-clock figure; `key` "cpu": the processes' CPU time) of
+    the runs whose tag starts with `prefix`, start runs included."""
+    return sum(r[key] for t, r in res["runs"].items() if t.startswith(prefix))
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -239,8 +275,10 @@ def fj_warm(which, work: Path) -> dict:
     return out
 
 
-def fj_curve_points(path: Path, per_curve: int = 3) -> list[dict]:
-    """A few interior points of each floodjax curve of the set in `path`: (label, A1, Ω)."""
+def fj_curve_points(path: Path, per_curve: int = 3, max_slope: float = 2.0) -> tuple[list[dict], object]:
+    """A few interior points of each floodjax curve of the set in `path` (label, A1, Ω and
+    the curve's slope dA1/dΩ from its own tangent), where the curve is not steep in Ω
+    (|dA1/dΩ| < `max_slope`: away from the cusp, where a point at given Ω is ill-conditioned)."""
     import numpy as np
 
     from floodjax.continuation.results import BifurcationSet
@@ -249,11 +287,14 @@ def fj_curve_points(path: Path, per_curve: int = 3) -> list[dict]:
     pts = []
     for c in bset.curves:
         ia, io_ = c.parameters.index("A1"), c.parameters.index("Omega")
-        n = len(c)
-        for k in np.linspace(0, n - 1, per_curve + 2)[1:-1].astype(int):
-            v = c.values
-            slope = (v[k + 1, ia] - v[k - 1, ia]) / (v[k + 1, io_] - v[k - 1, io_])
-            pts.append(dict(curve=c.label, A1=float(v[k, ia]), Omega=float(v[k, io_]), slope=float(slope)))
+        n = c.states.shape[1]
+        slope = c.tangents[:, n + ia] / np.where(c.tangents[:, n + io_] == 0.0, np.nan, c.tangents[:, n + io_])
+        ok = np.flatnonzero(np.abs(slope[2:-2]) < max_slope) + 2
+        if ok.size == 0:
+            continue
+        for k in ok[np.linspace(0, ok.size - 1, per_curve + 2)[1:-1].astype(int)]:
+            pts.append(dict(curve=c.label, A1=float(c.values[k, ia]), Omega=float(c.values[k, io_]),
+                            slope=float(slope[k])))
     return pts, bset
 
 
@@ -287,6 +328,43 @@ def compare_branch(fj_specials: list, auto_rows: list, title: str) -> list:
     print(f"  {title}")
     print("\n".join(lines))
     return diffs
+
+
+def compare_curves(bset, fj_pts: list, values: dict) -> tuple[list, list]:
+    """Print floodjax's codimension-two points beside AUTO's nearest labelled point on its
+    curves, and floodjax's curve points beside AUTO's UZ points at their Ω; return the
+    differences of the curve points and of the codimension-two points (only pairs closer
+    than 1e-3, i.e. the same point: AUTO-07p does not detect generalized period doublings)."""
+    diffs, codim2 = [], []
+    a2 = auto_codim2(values)
+    print("  codimension-two points (floodjax's, paired with AUTO's nearest special point on its curves)")
+    for sp in bset.special_points:
+        a1, om = sp.parameters["A1"], sp.parameters["Omega"]
+        cand = [a for a in a2 if abs(a["type"]) not in (UZ, 9)]
+        if not cand:
+            continue
+        a = min(cand, key=lambda r: abs(r["A1"] - a1) + abs(r["Omega"] - om))
+        d = max(abs(a["A1"] - a1), abs(a["Omega"] - om))
+        if d >= 1e-3:
+            print(f"    {sp.label:4s} floodjax (A1, Omega) = ({a1:.9f}, {om:.9f})   AUTO: none")
+            continue
+        codim2.append(d)
+        print(f"    {sp.label:4s} floodjax (A1, Omega) = ({a1:.9f}, {om:.9f})   AUTO ({a['A1']:.9f}, "
+              f"{a['Omega']:.9f})   max difference {d:.1e}")
+    print("  curve points (floodjax's; AUTO's UZ point at that Omega on the same curve: AUTO locates it to "
+          "~EPSS in arclength, so floodjax's A1 is moved to AUTO's Omega along the curve's local slope)")
+    for p in fj_pts:
+        key = _ascii(p["curve"])
+        cand = [a for a in a2 if a["curve"] == key and abs(a["type"]) == UZ and abs(a["Omega"] - p["Omega"]) < 1e-4]
+        if not cand:
+            print(f"    {key:3s} Omega = {p['Omega']:.9f}: floodjax A1 = {p['A1']:.11f}   AUTO: no point")
+            continue
+        a = min(cand, key=lambda r: abs(r["A1"] - p["A1"]))
+        a1_fj = p["A1"] + p["slope"] * (a["Omega"] - p["Omega"])
+        diffs.append(a1_fj - a["A1"])
+        print(f"    {key:3s} Omega = {a['Omega']:.9f}: floodjax A1 = {a1_fj:.11f}   AUTO {a['A1']:.11f}   "
+              f"difference {a1_fj - a['A1']:+.1e}")
+    return diffs, codim2
 
 
 def main(argv=None) -> int:
@@ -323,16 +401,22 @@ def main(argv=None) -> int:
         fjc = fj_commands(work, which)
         if do_curves:
             fj_pts, bset = fj_curve_points(fjc["curves"]["file"])
-            uzr = {round(p["Omega"], 12): None for p in fj_pts}
+            for p in fj_pts:
+                uzr.setdefault(_ascii(p["curve"]), []).append(round(p["Omega"], 12))
         if not args.no_warm:
             print("floodjax: the same commands twice in one process (warm) ...", flush=True)
             fjw = fj_warm(which, work)
 
     print("AUTO-07p: the whole job (Fortran file, build, runs) ...", flush=True)
     adir = work / "auto"
-    whole = auto_job(adir, params, ntst=args.ntst, curves=do_curves, uzr=uzr, build=True)
-    runs_only = [auto_job(adir, params, ntst=args.ntst, curves=do_curves, uzr=uzr, build=False)
+    whole = auto_job(adir, params, ntst=args.ntst, curves=do_curves, build=True)
+    runs_only = [auto_job(adir, params, ntst=args.ntst, curves=do_curves, build=False)
                  for _ in range(max(1, args.repeat))]
+    # the curve-point comparison asks AUTO for points at floodjax's Omega values (UZR) in an
+    # untimed job: many UZR points make AUTO's fold curve turn back before its cusp
+    values = (auto_job(work / "auto_values", params, ntst=args.ntst, curves=True, uzr=uzr, build=True)
+              if uzr else best_of(runs_only))
+    autox = auto_python_branch(work / "autox", params, ntst=args.ntst) if do_branch else None
     load1 = os.getloadavg()
 
     # ---- timings
@@ -346,9 +430,22 @@ def main(argv=None) -> int:
           f"{_rng(r['auto_time'] for r in runs_only)} s")
     if do_curves:
         br_only = [auto_time(r, "branch35") for r in runs_only]
-        print(f"  AUTO-07p branch alone (Total Time): {_rng(br_only)} s")
+        bw = [r["runs"]["branch35"]["wall"] for r in runs_only]
+        bc = [r["runs"]["branch35"]["cpu"] for r in runs_only]
+        print(f"  AUTO-07p branch alone: build + run {whole['build']['wall'] + whole['runs']['branch35']['wall']:.2f} / "
+              f"{whole['build']['cpu'] + whole['runs']['branch35']['cpu']:.2f} s; run with the build done {_rng(bw)} / "
+              f"{_rng(bc)} s; AUTO's Total Time {_rng(br_only)} s")
+    if autox:
+        print(f"  AUTO-07p branch through its Python shell (autox): {autox['build']['wall']:.2f} / "
+              f"{autox['build']['cpu']:.2f} s with the build, {autox['built']['wall']:.2f} / {autox['built']['cpu']:.2f} s "
+              "with the build done" + ("" if autox["build"]["rc"] == 0 == autox["built"]["rc"] else " [nonzero exit]"))
+    ab = sorted({t for r in [whole, *runs_only] for t, x in r["runs"].items() if x["aborted_at_exit"]})
+    if ab:
+        print(f"  (AUTO aborted at exit, after writing its files, in run(s) {', '.join(ab)}: a known kind of "
+              "AUTO-07p 0.9.2 failure; their time is the process CPU time)")
     summary["auto"] = dict(whole_wall=whole["wall"], whole_cpu=whole["cpu"], build=whole["build"],
-                           runs_wall=ro_wall, runs_cpu=ro_cpu, auto_time=[r["auto_time"] for r in runs_only])
+                           runs_wall=ro_wall, runs_cpu=ro_cpu, auto_time=[r["auto_time"] for r in runs_only],
+                           autox=autox)
     if fjc:
         for name, r in fjc.items():
             print(f"  floodjax {name}: cold {r['cold']['wall']:.2f} / {r['cold']['cpu']:.2f} s, cached "
@@ -362,25 +459,31 @@ def main(argv=None) -> int:
             summary["floodjax_warm"] = {n: [[x["wall"], x["cpu"]] for x in r] for n, r in fjw.items()}
 
     # ---- per point
-    print("\n[per point] AUTO: its Total Time over the points of its b-files (best repeat); floodjax: the "
-          "command's stats (step_time_s / n_points) of the warm call (cached process if no warm call)")
-    best = min(runs_only, key=lambda r: r["auto_time"])
+    print("\n[per point] AUTO: its Total Time (wall clock; and the processes' CPU time) over the points of its "
+          "b-files, start runs included (best repeat); floodjax: the command's stats (step_time_s / n_points, wall "
+          "clock) of the warm call (cached process if no warm call)")
+    best = best_of(runs_only)
     a_br_n = len(best["runs"]["branch35"]["rows"])
     a_br = best["runs"]["branch35"]["auto_time"]
-    print(f"  branch Omega = 3.5: AUTO {a_br_n} points, {a_br * 1e3 / a_br_n:.2f} ms/point")
-    per = dict(auto_branch=[a_br_n, a_br / a_br_n])
+    a_brc = best["runs"]["branch35"]["cpu"]
+    print(f"  branch Omega = 3.5: AUTO {a_br_n} points, {a_br * 1e3 / a_br_n:.2f} ms/point (CPU: "
+          f"{a_brc * 1e3 / a_br_n:.2f})")
+    per = dict(auto_branch=[a_br_n, a_br / a_br_n, a_brc / a_br_n])
     if fjc and do_branch:
         src = (fjw or {}).get("continue", [None, None])[1] or fjc["continue"]["cached"]
         st = src["out"]["stats"]
         print(f"  branch Omega = 3.5: floodjax {st['n_points']} points, {st['step_time_s'] * 1e3 / st['n_points']:.2f} "
-              f"ms/point (stepping, detection and location; command wall {src['wall']:.2f} s)")
-        per["fj_branch"] = [st["n_points"], st["step_time_s"] / st["n_points"]]
+              f"ms/point (stepping, detection and location; the whole warm command {src['wall']:.2f} s wall, "
+              f"{src['cpu']:.2f} s CPU = {src['cpu'] * 1e3 / st['n_points']:.2f} ms CPU/point)")
+        per["fj_branch"] = [st["n_points"], st["step_time_s"] / st["n_points"], src["cpu"] / st["n_points"]]
     if do_curves:
         for key, name in (("G1", "fold G1"), ("I1", "period doubling I1"), ("H1", "torus H1"), ("I2", "period doubling I2")):
             n = auto_points(best, key)
             t = auto_time(best, key)
-            line = f"  {name:20s} curve: AUTO {n:4d} points, {t * 1e3 / max(n, 1):6.2f} ms/point"
-            per[f"auto_{key}"] = [n, t / max(n, 1)]
+            tc = auto_time(best, key, "cpu")
+            line = (f"  {name:20s} curve: AUTO {n:4d} points, {t * 1e3 / max(n, 1):6.2f} ms/point "
+                    f"(CPU {tc * 1e3 / max(n, 1):6.2f})")
+            per[f"auto_{key}"] = [n, t / max(n, 1), tc / max(n, 1)]
             if fjc:
                 src = (fjw or {}).get("curves", [None, None])[1] or fjc["curves"]["cached"]
                 lab = key[0] + {"1": "¹", "2": "²"}[key[1]]
@@ -391,6 +494,18 @@ def main(argv=None) -> int:
                              "ms/point")
                     per[f"fj_{key}"] = [st["n_points"], st["step_time_s"] / st["n_points"]]
             print(line)
+    if do_curves:
+        n_all = sum(len(r["rows"]) for t, r in best["runs"].items() if not t.endswith("_start"))
+        line = (f"  whole curves job (branches, switching, curves): AUTO {n_all} points, "
+                f"{best['cpu'] * 1e3 / n_all:.2f} ms CPU/point")
+        per["auto_all"] = [n_all, best["cpu"] / n_all]
+        if fjc:
+            src = (fjw or {}).get("curves", [None, None])[1] or fjc["curves"]["cached"]
+            o = src["out"]
+            n_fj = sum(c["stats"]["n_points"] for c in o["curves"]) + sum(b["stats"]["n_points"] for b in o["branches"])
+            line += f" | floodjax {n_fj} points, {src['cpu'] * 1e3 / n_fj:.2f} ms CPU/point (the whole warm command)"
+            per["fj_all"] = [n_fj, src["cpu"] / n_fj]
+        print(line)
     summary["per_point"] = per
 
     # ---- values
@@ -404,34 +519,15 @@ def main(argv=None) -> int:
         for br, tag in zip(bset.branches, ("branch30", "branch35", "branch30p2")):
             sps = [dict(label=s.label, parameters=s.parameters) for s in br.special_points]
             diffs += compare_branch(sps, best["runs"][tag]["rows"], f"curves' seed branch {tag}")
-        a2 = auto_codim2(best)
-        print("  codimension-two points (floodjax's, paired with AUTO's nearest special point on its curves)")
-        for sp in bset.special_points:
-            a1, om = sp.parameters["A1"], sp.parameters["Omega"]
-            cand = [a for a in a2 if abs(a["type"]) not in (UZ, 9)]
-            if not cand:
-                continue
-            a = min(cand, key=lambda r: abs(r["A1"] - a1) + abs(r["Omega"] - om))
-            d = max(abs(a["A1"] - a1), abs(a["Omega"] - om))
-            if d < 1e-3:
-                diffs.append(d)
-            print(f"    {sp.symbol:4s} floodjax (A1, Omega) = ({a1:.9f}, {om:.9f})   AUTO ({a['A1']:.9f}, "
-                  f"{a['Omega']:.9f})   max difference {d:.1e}")
-        print("  curve points (floodjax's; AUTO's UZ point at that Omega on the same curve: AUTO locates it to "
-              "~EPSS in arclength, so floodjax's A1 is moved to AUTO's Omega along the curve's local slope)")
-        for p in fj_pts:
-            key = _ascii(p["curve"])
-            cand = [a for a in a2 if a["curve"] == key and abs(a["type"]) == UZ and abs(a["Omega"] - p["Omega"]) < 1e-4]
-            if not cand:
-                print(f"    {key:3s} Omega = {p['Omega']:.9f}: floodjax A1 = {p['A1']:.11f}   AUTO: no point")
-                continue
-            a = min(cand, key=lambda r: abs(r["A1"] - p["A1"]))
-            a1_fj = p["A1"] + p["slope"] * (a["Omega"] - p["Omega"])
-            diffs.append(a1_fj - a["A1"])
-            print(f"    {key:3s} Omega = {a['Omega']:.9f}: floodjax A1 = {a1_fj:.11f}   AUTO {a['A1']:.11f}   "
-                  f"difference {a1_fj - a['A1']:+.1e}")
+        dc, codim2 = compare_curves(bset, fj_pts, values)
+        diffs += dc
+        if codim2:
+            print(f"  codimension-two points: largest difference {max(codim2):.1e} ({len(codim2)} points; AUTO locates "
+                  "them to EPSS = 1e-7 in arclength on its curves)")
+            summary["max_difference_codim2"] = max(codim2)
     if diffs:
-        print(f"  largest difference: {max(abs(d) for d in diffs):.1e} ({len(diffs)} values)")
+        print(f"  largest difference of the codimension-one values: {max(abs(d) for d in diffs):.1e} "
+              f"({len(diffs)} values)")
         summary["max_difference"] = max(abs(d) for d in diffs)
     if args.keep:
         shutil.copytree(adir, args.keep, dirs_exist_ok=True)
