@@ -471,9 +471,10 @@ def main(argv=None) -> int:
     per = dict(auto_branch=[a_br_n, a_br / a_br_n, a_brc / a_br_n])
     if fjc and do_branch:
         src = (fjw or {}).get("continue", [None, None])[1] or fjc["continue"]["cached"]
+        what = "the whole warm command" if fjw else "the whole cached process, with imports and tracing"
         st = src["out"]["stats"]
         print(f"  branch Omega = 3.5: floodjax {st['n_points']} points, {st['step_time_s'] * 1e3 / st['n_points']:.2f} "
-              f"ms/point (stepping, detection and location; the whole warm command {src['wall']:.2f} s wall, "
+              f"ms/point (stepping, detection and location; {what} {src['wall']:.2f} s wall, "
               f"{src['cpu']:.2f} s CPU = {src['cpu'] * 1e3 / st['n_points']:.2f} ms CPU/point)")
         per["fj_branch"] = [st["n_points"], st["step_time_s"] / st["n_points"], src["cpu"] / st["n_points"]]
     if do_curves:
