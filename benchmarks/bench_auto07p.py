@@ -46,7 +46,7 @@ Newton ``tol = 1e-11``, location ``locate_tol = 1e-10``).
 
 Usage::
 
-    python benchmarks/bench_auto07p.py                  # everything (about 2 minutes on 2 cores)
+    python benchmarks/bench_auto07p.py                  # everything (about 4 minutes on 2 shared cores)
     python benchmarks/bench_auto07p.py --only branch    # the branch only
     python benchmarks/bench_auto07p.py --no-floodjax    # AUTO alone
     python benchmarks/bench_auto07p.py --json out.json --keep /tmp/auto_ship

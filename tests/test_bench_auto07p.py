@@ -74,6 +74,13 @@ def _run_fortran(tmp_path, p, cases):
     return rows.reshape(len(cases), 10, 6)
 
 
+_MODEL = fj.FloodedShip()
+#: JAX's derivatives of floodjax's field in u, in the forcing value f and in the parameters
+#: (jitted once: the parameter sets share one structure)
+_JAC_U = jax.jit(jax.jacfwd(lambda v, t, q, g: _MODEL.vector_field_given_forcing(t, v, q, g)))
+_JAC_F = jax.jit(jax.jacfwd(lambda g, t, v, q: _MODEL.vector_field_given_forcing(t, v, q, g)))
+_JAC_P = jax.jit(jax.jacfwd(lambda q, t, v: _MODEL.vector_field(t, v, q)))
+
 needs_gfortran = pytest.mark.skipif(shutil.which("gfortran") is None, reason="gfortran is not installed")
 
 
@@ -113,9 +120,9 @@ def test_fortran_jacobians_equal_autodiff(tmp_path, name, p):
         uu, tt = jnp.array(u), jnp.float64(t)
         f = model.forcing(tt, p)
         dfdu = o[1:7]
-        j_u = np.asarray(jax.jacfwd(lambda v: model.vector_field_given_forcing(tt, v, p, f))(uu))
+        j_u = np.asarray(_JAC_U(uu, tt, p, f))
         np.testing.assert_allclose(dfdu[:4, :4], j_u, rtol=1e-12, atol=1e-12)
-        j_f = np.asarray(jax.jacfwd(lambda g: model.vector_field_given_forcing(tt, uu, p, g))(f))
+        j_f = np.asarray(_JAC_F(f, tt, uu, p))
         np.testing.assert_allclose(dfdu[:4, 4], j_f * a1 * math.cos(psi), rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(dfdu[:4, 5], j_f * a1 * math.sin(psi), rtol=1e-12, atol=1e-12)
         x, y = c[4], c[5]
@@ -124,7 +131,7 @@ def test_fortran_jacobians_equal_autodiff(tmp_path, name, p):
         np.testing.assert_allclose(dfdu[4:, 4:], osc, rtol=1e-12, atol=1e-12)
         np.testing.assert_array_equal(dfdu[4:, :4], 0.0)
         dp = o[7:10]  # rows: d/dA1, d/dOmega, d/dA0
-        g = jax.jacfwd(lambda q: model.vector_field(tt, uu, q))(p)
+        g = _JAC_P(p, tt, uu)
         np.testing.assert_allclose(dp[0, :4], np.asarray(g.A1), rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(dp[2, :4], np.asarray(g.A0), rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(dp[1], [0, 0, 0, 0, y, -x], rtol=0, atol=0)
