@@ -1,0 +1,151 @@
+"""The Fig. 10b comparison of the box-ship and the simplified model (issue 15, item 4):
+the symmetry that licenses the half-period map for the box at A0 = 0, and the located
+bifurcation points of both models checked independently of the continuation bookkeeping.
+
+The quick example (examples/box_vs_simplified_fig10b.py, FLOODJAX_QUICK=1) runs once per
+module; its located points are re-checked here against the extended-system residuals
+(floodjax.continuation.extended) and against the eigenvalues of a monodromy matrix
+computed afresh (jax.jacfwd of the map, numpy eigenvalues).
+"""
+
+import math
+import runpy
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import floodjax as fj
+from floodjax.continuation import BifurcationKind, check_half_period_symmetry, extended, half_period_map
+from floodjax.flow import IntegratorOptions, integrate
+
+EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "box_vs_simplified_fig10b.py"
+
+
+def _box_states(p, n, rng):
+    """Random states of the box in every section regime: |χ| below and above χ*, |φ|
+    below and above φ* (inside the validity range), rates up to 2 rad/s."""
+    box = fj.BoxShip()
+    phi_s, chi_s = box.critical_angles(p)
+    deck = box.deck_immersion_angle(p)
+    phi = rng.uniform(-0.95 * deck, 0.95 * deck, n)
+    chi = np.concatenate([rng.uniform(-chi_s, chi_s, n // 2), rng.choice([-1, 1], n - n // 2) * rng.uniform(chi_s, 1.2, n - n // 2)])
+    rates = rng.uniform(-2.0, 2.0, (n, 2))
+    u = np.column_stack([phi, chi, rates])
+    assert np.any(np.abs(phi) > phi_s) and np.any(np.abs(phi) < phi_s)
+    return u
+
+
+def test_box_field_half_period_symmetric_at_A0_0():
+    """F(t + π/Ω, −u) = −F(t, u) for the box's closed-form field at A0 = 0, evaluated at
+    200 random states covering both section regimes of hull and water (|χ| on both sides
+    of χ*) and random times: the relative violation is round-off (< 1e-13; |F| ~ 1–100).
+    The same check with A0 = 0.5 fails by O(A0) (so the check can fail), and
+    ``check_half_period_symmetry``, which ``half_period_map`` runs, passes."""
+    box = fj.BoxShip()
+    rng = np.random.default_rng(7)
+    p = box.default_params(A0=0.0, A1=0.35, Omega=5.0, psi=0.3)
+    half = math.pi / 5.0
+    f = jax.jit(jax.vmap(box.vector_field, in_axes=(0, 0, None)))
+    u = _box_states(p, 200, rng)
+    t = rng.uniform(0.0, 2 * half, 200)
+    a = np.asarray(f(jnp.asarray(t), jnp.asarray(u), p))
+    b = np.asarray(f(jnp.asarray(t + half), jnp.asarray(-u), p))
+    assert np.all(np.isfinite(a))
+    viol = np.max(np.abs(a + b), axis=1) / (1.0 + np.max(np.abs(a), axis=1))
+    assert np.max(viol) < 1e-13
+    p_bias = p.replace(A0=0.5)
+    a = np.asarray(f(jnp.asarray(t), jnp.asarray(u), p_bias))
+    b = np.asarray(f(jnp.asarray(t + half), jnp.asarray(-u), p_bias))
+    assert np.max(np.abs(a[:, 2] + b[:, 2])) > 0.1  # 2 A0 / M-ish: the bias breaks it
+    assert check_half_period_symmetry(box, p) < 1e-12
+    assert check_half_period_symmetry(box, p_bias) > 1e-3
+
+
+def test_box_flow_half_period_symmetric_and_Q_squared_is_T():
+    """On the flow, not only the field: φ_{π/Ω → 2π/Ω}(−u) = −φ_{0 → π/Ω}(u) for the box
+    at A0 = 0, with adaptive Dopri8 (rtol = atol = 1e-12) from a state whose water
+    crosses χ* (so both regimes and the switch are exercised): agreement to 1e-9 (the
+    two solves take different step sequences, each accurate to ~1e-11). And the
+    half-period map composed with itself is the stroboscopic map: Q(Q(u)) = T(u) with
+    the same fixed steps (30 per period, 15 per half) to 1e-12 (the same arithmetic on
+    mirrored states)."""
+    box = fj.BoxShip()
+    p = box.default_params(A0=0.0, A1=0.3, Omega=5.0)
+    half = math.pi / 5.0
+    u = jnp.array([0.05, 0.0, 0.4, 1.5])  # near upright: χ sweeps through ±χ*
+    ad = IntegratorOptions(rtol=1e-12, atol=1e-12)
+    a, sa = integrate(box, p, u, 0.0, half, options=ad)
+    b, sb = integrate(box, p, -u, half, 2 * half, options=ad)
+    assert int(sa) == fj.Status.SUCCESS and int(sb) == fj.Status.SUCCESS
+    assert np.max(np.abs(np.asarray(a) + np.asarray(b))) < 1e-9
+    fixed = IntegratorOptions(steps_per_period=30, rolled=True)
+    Q = half_period_map(box, options=fixed)
+    q1, _ = Q(u, p)
+    q2, _ = Q(q1, p)
+    t1, st = integrate(box, p, u, 0.0, 2 * half, options=fixed, n_fixed_steps=30)
+    assert int(st) == fj.Status.SUCCESS
+    assert np.max(np.abs(np.asarray(q2) - np.asarray(t1))) < 1e-12
+
+
+@pytest.fixture(scope="module")
+def quick_sets(quick_env):
+    """The quick example's bifurcation sets of both models (one run per module)."""
+    return runpy.run_path(str(EXAMPLE), run_name="__example__")["main"]()
+
+
+def test_example_quick(quick_sets, quick_env, capsys):
+    """Smoke run of the example in quick mode: both models give an I¹ curve through
+    Ω = 5 (the period doubling of the heeled period-1 solution), every curve point
+    converged (residuals < 1e-10), the figure and both .npz files are written."""
+    for which in ("simplified", "box"):
+        bset = quick_sets[which]
+        assert bset.curves_of(BifurcationKind.PERIOD_DOUBLING, 1)
+        assert all(np.all(c.residuals < 1e-10) for c in bset.curves)
+        assert (quick_env / f"box_vs_simplified_{which}.npz").stat().st_size > 1000
+    assert (quick_env / "box_vs_simplified_fig10b.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("which", ["simplified", "box"])
+def test_located_points_satisfy_extended_systems(quick_sets, which):
+    """Each located G/I point of each model (on the quick run's branches: I¹ of the heeled
+    period-1 solution, G² of the period-2 branch switched onto at I¹) satisfies the fold or
+    period-doubling extended system of floodjax.continuation.extended, re-evaluated here
+    from the point's state, parameter and border vectors: max residual < 1e-9 (the
+    continuation converges to 1e-11; radians and rad/s). And, independently of the
+    bordered systems: the eigenvalues of ∂Q^N/∂u (jax.jacfwd of the map, numpy
+    eigenvalues) include +1 (G) or −1 (I) to 1e-7 (for a simple eigenvalue the error is
+    of the order of the map's round-off, ~1e-12). The map is the one the continuation
+    programs use (stages in a loop: cheaper to compile)."""
+    bset = quick_sets[which]
+    pts = [(sp, b) for b in bset.branches for sp in b.special_points
+           if sp.located and sp.kind in (BifurcationKind.FOLD, BifurcationKind.PERIOD_DOUBLING)]
+    kinds = {(sp.kind, sp.solution_period) for sp, _ in pts}
+    assert {(BifurcationKind.PERIOD_DOUBLING, 1), (BifurcationKind.FOLD, 2)} <= kinds, kinds
+    programs = {}
+    for sp, br in pts:
+        system, names = br.system, tuple(sp.parameters)
+        key = (sp.kind, sp.period)
+        if key not in programs:
+            fn = extended.fold_residual if sp.kind == BifurcationKind.FOLD else extended.period_doubling_residual
+
+            def check(z, b, c, params, fn=fn, N=sp.period, n=len(sp.state)):
+                r = fn(z, params, T=system.base_for_programs, parameters=names, period=N, b=b, c=c)
+                q = extended.set_parameters(params, names, z[n:])
+
+                def power(u):
+                    for _ in range(N):
+                        u = system.base_for_programs(u, q)[0]
+                    return u
+
+                return r, jax.jacfwd(power)(z[:n])
+
+            programs[key] = jax.jit(check)
+        z, b, c = extended.point_unknowns(sp)
+        r, A = programs[key](jnp.asarray(z), jnp.asarray(np.real(b)), jnp.asarray(np.real(c)), br.params)
+        assert np.max(np.abs(np.asarray(r))) < 1e-9, (sp.describe(), r)
+        target = 1.0 if sp.kind == BifurcationKind.FOLD else -1.0
+        mu = np.linalg.eigvals(np.asarray(A))
+        assert np.min(np.abs(mu - target)) < 1e-7, (sp.describe(), mu)
