@@ -174,7 +174,7 @@ class AdaptiveMap:
     def fold_a1(self, omega, a1, u, du=2e-3, tol=1e-10):
         """A1 of the fold (G) near (A1, u) at fixed Ω: the branch solved with φ fixed at
         five values around u[0] (unknowns χ, φ̇, χ̇, A1; Newton with difference
-        Jacobians), and the extremum of the parabola through A1(φ)."""
+        Jacobians), and the extremum of the cubic through A1(φ) nearest u[0]."""
         n = len(u)
         phis, a1s = u[0] + du * np.arange(-2, 3), []
         for phi in phis:
@@ -192,11 +192,13 @@ class AdaptiveMap:
             else:
                 raise RuntimeError(f"the branch point at phi = {phi:.6f} did not converge")
             a1s.append(a)
-        coef, res, *_ = np.polyfit(phis - u[0], a1s, 2, full=True)
-        c2, c1, _c0 = coef
-        if abs(float(np.max(a1s)) - a1) > 0.05 or (len(res) and math.sqrt(float(res[0]) / 5) > 1e-6):
+        x = phis - u[0]
+        coef, res, *_ = np.polyfit(x, a1s, 3, full=True)
+        if abs(float(np.max(a1s)) - a1) > 0.05 or (len(res) and math.sqrt(float(res[0]) / 5) > 1e-8):
             raise RuntimeError("the five branch points do not lie on one smooth fold (another branch nearby?)")
-        return float(np.polyval([c2, c1, _c0], -c1 / (2 * c2))), float(u[0] - c1 / (2 * c2))
+        roots = np.roots(np.polyder(coef))
+        xs = float(np.real(roots[np.argmin(np.abs(roots))]))
+        return float(np.polyval(coef, xs)), float(u[0] + xs)
 
 
 def adaptive_check(which: str, curve, k: int):

@@ -66,22 +66,23 @@ def test_box_field_half_period_symmetric_at_A0_0():
 
 def test_box_flow_half_period_symmetric_and_Q_squared_is_T():
     """On the flow, not only the field: φ_{π/Ω → 2π/Ω}(−u) = −φ_{0 → π/Ω}(u) for the box
-    at A0 = 0, with adaptive Dopri8 (rtol = atol = 1e-12) from a state whose water
-    crosses χ* (so both regimes and the switch are exercised): agreement to 1e-9 (the
-    two solves take different step sequences, each accurate to ~1e-11). And the
-    half-period map composed with itself is the stroboscopic map: Q(Q(u)) = T(u) with
-    the same fixed steps (30 per period, 15 per half) to 1e-12 (the same arithmetic on
-    mirrored states)."""
+    at A0 = 0, integrated (fixed Dopri8 steps, 15 per half period, stages in a loop) from
+    a state near upright whose water sweeps through ±χ*, so both section regimes and the
+    switch are exercised: agreement to 1e-12 (the two solves are the same arithmetic on
+    mirrored states if and only if the field is symmetric). And the half-period map
+    composed with itself is the stroboscopic map: Q(Q(u)) = T(u) with the same steps, to
+    1e-12."""
     box = fj.BoxShip()
     p = box.default_params(A0=0.0, A1=0.3, Omega=5.0)
     half = math.pi / 5.0
-    u = jnp.array([0.05, 0.0, 0.4, 1.5])  # near upright: χ sweeps through ±χ*
-    ad = IntegratorOptions(rtol=1e-12, atol=1e-12)
-    a, sa = integrate(box, p, u, 0.0, half, options=ad)
-    b, sb = integrate(box, p, -u, half, 2 * half, options=ad)
-    assert int(sa) == fj.Status.SUCCESS and int(sb) == fj.Status.SUCCESS
-    assert np.max(np.abs(np.asarray(a) + np.asarray(b))) < 1e-9
+    u = jnp.array([0.05, 0.0, 0.4, 1.5])
     fixed = IntegratorOptions(steps_per_period=30, rolled=True)
+    a, sa = integrate(box, p, u, 0.0, half, options=fixed, n_fixed_steps=15)
+    b, sb = integrate(box, p, -u, half, 2 * half, options=fixed, n_fixed_steps=15)
+    assert int(sa) == fj.Status.SUCCESS and int(sb) == fj.Status.SUCCESS
+    chi_star = box.critical_angles(p)[1]
+    assert abs(float(a[1])) > chi_star  # the water passed the section change
+    assert np.max(np.abs(np.asarray(a) + np.asarray(b))) < 1e-12
     Q = half_period_map(box, options=fixed)
     q1, _ = Q(u, p)
     q2, _ = Q(q1, p)
@@ -149,3 +150,18 @@ def test_located_points_satisfy_extended_systems(quick_sets, which):
         target = 1.0 if sp.kind == BifurcationKind.FOLD else -1.0
         mu = np.linalg.eigvals(np.asarray(A))
         assert np.min(np.abs(mu - target)) < 1e-7, (sp.describe(), mu)
+
+
+def test_adaptive_cross_check_reproduces_a_smooth_model(quick_sets):
+    """The example's adaptive cross-check (adaptive Dopri8 at rtol 1e-12, Jacobians by
+    central differences, secant in A1), the method docs/box_vs_simplified.md uses to
+    measure the box's error at χ*, re-locates the simplified model's I¹ point at Ω = 5
+    (a smooth model: there the fixed-step continuation is accurate to ~1e-10) to 1e-7 in
+    A1 (the difference Jacobian's error is ~1e-6 in the multiplier, dμ/dA1 ~ 10)."""
+    ns = runpy.run_path(str(EXAMPLE), run_name="__lib__")
+    sp = next(sp for b in quick_sets["simplified"].branches for sp in b.special_points
+              if sp.located and sp.kind == BifurcationKind.PERIOD_DOUBLING and sp.solution_period == 1)
+    amap = ns["AdaptiveMap"]("simplified", 1)
+    a1, u = amap.period_doubling_a1(5.0, sp.parameters["A1"] * (1 + 1e-3), np.asarray(sp.state))
+    assert abs(a1 - sp.parameters["A1"]) < 1e-7
+    assert np.max(np.abs(u - sp.state)) < 1e-6
