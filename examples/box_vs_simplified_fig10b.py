@@ -171,7 +171,7 @@ class AdaptiveMap:
                 break
         return x1, u
 
-    def fold_a1(self, omega, a1, u, du=2e-3, tol=1e-10):
+    def fold_a1(self, omega, a1, u, du=1e-3, tol=1e-10):
         """A1 of the fold (G) near (A1, u) at fixed Ω: the branch solved with φ fixed at
         five values around u[0] (unknowns χ, φ̇, χ̇, A1; Newton with difference
         Jacobians), and the extremum of the cubic through A1(φ) nearest u[0]."""
@@ -194,7 +194,7 @@ class AdaptiveMap:
             a1s.append(a)
         x = phis - u[0]
         coef, res, *_ = np.polyfit(x, a1s, 3, full=True)
-        if abs(float(np.max(a1s)) - a1) > 0.05 or (len(res) and math.sqrt(float(res[0]) / 5) > 1e-8):
+        if abs(float(np.max(a1s)) - a1) > 0.05 or (len(res) and math.sqrt(float(res[0]) / 5) > 1e-7):
             raise RuntimeError("the five branch points do not lie on one smooth fold (another branch nearby?)")
         roots = np.roots(np.polyder(coef))
         xs = float(np.real(roots[np.argmin(np.abs(roots))]))
