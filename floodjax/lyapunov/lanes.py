@@ -79,7 +79,11 @@ class LaneIntegrator(eqx.Module):
     period of an autonomous flow [model time]; `max_abs` the bound beyond which a lane
     counts as blown up (these three are arrays, so new values do not recompile); `tab`
     the Butcher tableau; `steps` steps per period; `forcing_table` a
-    :class:`~floodjax.lyapunov.ForcingTable`. Build it with :func:`make_lane_integrator`.
+    :class:`~floodjax.lyapunov.ForcingTable`; `active_steps` ``None`` or a traced integer
+    scalar 1 ≤ n ≤ `steps`: the steps per period actually taken (step τ/n; the
+    remaining steps of the compiled loop are skipped by a ``lax.cond`` on the scalar, so
+    they cost nothing and a new n does not recompile: parameter scans use it to give
+    each chunk its own step count). Build it with :func:`make_lane_integrator`.
     """
 
     model: AbstractFlowModel
@@ -89,12 +93,15 @@ class LaneIntegrator(eqx.Module):
     tab: _Tableau = eqx.field(static=True)
     steps: int = eqx.field(static=True)
     forcing_table: ForcingTable = eqx.field(static=True, default=ForcingTable.MODEL)
+    active_steps: Optional[jnp.ndarray] = None
 
     def period_and_step(self, params):
-        """(τ, h): the forcing period 2π/Ω (or `interval`) and the step τ/steps."""
+        """(τ, h): the forcing period 2π/Ω (or `interval`) and the step τ/steps
+        (τ/`active_steps` when given)."""
         omega = self.model.forcing_frequency(params)
         tau = self.interval if omega is None else 2.0 * jnp.pi / omega
-        return tau, tau / self.steps
+        n = self.steps if self.active_steps is None else self.active_steps.astype(jnp.float64)
+        return tau, tau / n
 
     # ---------------------------------------------------------------- forcing table
     def forcing(self, params, u) -> Optional[_Forcing]:
@@ -179,11 +186,30 @@ class LaneIntegrator(eqx.Module):
         return self._lane_fn(fn, h, forcing, (1, 2, 0) if divergence else (1, 2), params)
 
     # ---------------------------------------------------------------- stepping
+    def saltation_fn(self, params, h, n: int):
+        """The model's saltation hook on the lanes (:meth:`~floodjax.models.base.
+        AbstractFlowModel.saltation`): (t, u0 (n, B), u1 (n, B)) -> (n, n, B), or ``None``
+        when the model's field is continuous (decided on abstract values)."""
+        model = self.model
+        p1 = _tmap(lambda x: jnp.zeros((), x.dtype), params)
+        z = jnp.zeros((n,), jnp.float64)
+        if jax.eval_shape(lambda: model.saltation(jnp.zeros(()), z, z, jnp.ones(()), p1)) is None:
+            return None
+        h_ax = 0 if jnp.ndim(h) >= 1 else None
+        f = jax.vmap(model.saltation, in_axes=(h_ax, -1, -1, h_ax, param_axes(params)), out_axes=-1)
+        return lambda t, u0, u1: f(t, u0, u1, h, params)
+
     def advance(self, field, y, params, h, forcing=None):
         """One period (interval): `steps` Runge–Kutta steps of `field` from the local
-        time t0."""
+        time t0. For a tangent integration (`y` = (u, V[, ∫div F])) of a model with a
+        switching surface (its :meth:`~floodjax.models.base.AbstractFlowModel.saltation`
+        hook), every step that crosses the surface is followed by V ← V + (S − I) V, the
+        saltation of the tangent (the jump of the flow's Jacobian that the linearised
+        field does not contain; S at the crossing point, so the tangent's error is
+        O(h) per crossing, as is the state's where the field jumps)."""
         tab = self.tab
         s = used_stages(tab)
+        jump = self.saltation_fn(params, h, y[0].shape[0]) if isinstance(y, tuple) else None
 
         def body(y, xs):
             j, rt_j = xs
@@ -194,7 +220,17 @@ class LaneIntegrator(eqx.Module):
             stage_args = None
             if forcing is not None:
                 stage_args = [(t + tab.c[i] * h if i else t, _tmap(lambda r: r[i], rt_j)) for i in range(s)]
-            return rk_step(field, t, y, h, params, tab, stage_barrier=barrier, stage_args=stage_args), None
+
+            def step(y):
+                y1 = rk_step(field, t, y, h, params, tab, stage_barrier=barrier, stage_args=stage_args)
+                if jump is not None:
+                    D = jump(t, y[0], y1[0])
+                    y1 = (y1[0], y1[1] + jnp.einsum("ijb,jkb->ikb", D, y1[1])) + tuple(y1[2:])
+                return y1
+
+            if self.active_steps is None:
+                return step(y), None
+            return jax.lax.cond(j < self.active_steps, step, lambda y: y, y), None
 
         js = jnp.arange(self.steps, dtype=jnp.float64)
         y, _ = jax.lax.scan(body, y, (js, None if forcing is None else forcing.values))
@@ -257,9 +293,11 @@ def make_lane_integrator(
     interval=1.0,
     max_abs_state=1e6,
     forcing_table: ForcingTable = ForcingTable.MODEL,
+    active_steps=None,
 ) -> LaneIntegrator:
     """A :class:`LaneIntegrator` for `model` (no input checks: the callers check their
-    options). `t0`, `interval` and `max_abs_state` become float64 arrays."""
+    options). `t0`, `interval` and `max_abs_state` become float64 arrays, `active_steps`
+    (``None`` or at most `steps_per_period`) an int32 scalar."""
     return LaneIntegrator(
         model=model,
         t0=jnp.asarray(t0, jnp.float64),
@@ -268,11 +306,14 @@ def make_lane_integrator(
         tab=explicit_tableau(solver),
         steps=int(steps_per_period),
         forcing_table=forcing_table,
+        active_steps=None if active_steps is None else jnp.asarray(active_steps, jnp.int32),
     )
 
 
-def lane_integrator_from_options(model: AbstractFlowModel, options: LyapunovOptions) -> LaneIntegrator:
-    """The lane integrator a :class:`~floodjax.lyapunov.LyapunovOptions` asks for."""
+def lane_integrator_from_options(model: AbstractFlowModel, options: LyapunovOptions,
+                                 active_steps=None) -> LaneIntegrator:
+    """The lane integrator a :class:`~floodjax.lyapunov.LyapunovOptions` asks for
+    (`active_steps`: see :class:`LaneIntegrator`)."""
     return make_lane_integrator(
         model,
         steps_per_period=options.steps_per_period,
@@ -281,4 +322,5 @@ def lane_integrator_from_options(model: AbstractFlowModel, options: LyapunovOpti
         interval=options.interval,
         max_abs_state=options.max_abs_state,
         forcing_table=options.forcing_table,
+        active_steps=active_steps,
     )

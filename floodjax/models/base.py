@@ -396,6 +396,21 @@ class AbstractFlowModel(_AbstractModel):
         p = self.default_params()
         return jax.eval_shape(self.forcing, jnp.zeros(()), p) is not None
 
+    def saltation(self, t, u0, u1, h, params):
+        """The saltation correction of a tangent across a step that crosses a surface where
+        the vector field jumps: (S − I) for the step of length `h` from `u0` (at time `t`)
+        to `u1`, zeros when the step crosses none; ``None`` (this default) for a model
+        whose vector field is continuous (nothing is applied).
+
+        A jump of the field from f⁻ to f⁺ on a switching surface g(u) = 0 makes the
+        flow's Jacobian jump by the saltation matrix S = I + (f⁺ − f⁻) ∇gᵀ / (∇g · f⁻)
+        (Aizerman & Gantmacher 1958; Leine & Nijmeijer 2004, *Dynamics and Bifurcations
+        of Non-Smooth Mechanical Systems*, §2.5), which neither the linearised field nor
+        automatic differentiation of an integrator sees. The fixed-step Lyapunov kernels
+        (:class:`floodjax.lyapunov.LaneIntegrator`) apply V ← V + (S − I) V after every
+        step. Traceable; `u0`, `u1` (n,), returns (n, n) or ``None``."""
+        return None
+
     def forcing_frequency(self, params):
         """Angular frequency Ω [rad/s] of the periodic forcing (the parameter named by
         ``frequency_parameter``), or ``None`` (autonomous)."""

@@ -93,6 +93,17 @@ CHI_LIMIT = math.radians(80.0)
 STEP_SLOSH_PRODUCT_1E12 = 0.35
 #: the fewest fixed steps per period :meth:`BoxShip.steps_per_period` returns (chosen)
 MIN_STEPS_PER_PERIOD = 10
+#: the largest h·ω_s of fixed Dopri8 steps for motions that cross the water's section
+#: change χ* (:meth:`BoxShip.crossing_steps_per_period`). Chosen from the survival check
+#: of ``benchmarks/bench_box_ship.py --crossing`` (16×16 grid of the default window,
+#: 300 periods from the rest state, against adaptive Dopri8 at rtol = atol = 1e-9): of
+#: the 238 points the adaptive solution keeps inside the validity range, fixed steps at
+#: h·ω_s = 1.0 / 0.5 / 0.3 (mean 12 / 19 / 32 steps per period) lose 90 / 60 / 20 to a
+#: spurious blow-up, and none survives where the adaptive solution leaves the range.
+#: At the switch the field jumps, so the fixed-step error is first order there; the
+#: blow-ups start when a step straddling χ* kicks χ̇ and the χ̇² terms of the triangle
+#: regime amplify it (December 2026).
+STEP_SLOSH_PRODUCT_CROSSING = 0.3
 
 
 class BoxShipParams(AbstractParams):
@@ -470,6 +481,56 @@ class _AbstractBoxShip(AbstractFlowModel):
         out = jnp.concatenate([jnp.stack([dphi, dchi]), acc])
         return jnp.where(self._valid(u, p), out, jnp.nan)
 
+    def saltation(self, t, u0, u1, h, params):
+        """(S − I) of a step from `u0` to `u1` that crosses the water's section change
+        |χ| = χ* (:meth:`AbstractFlowModel.saltation`; zeros for a step that does not).
+
+        At χ* the rate μ' of the water centroid's speed along its path jumps (trapezoid
+        μ'/μ = 3t, triangle 1.5 (t − 1/t), at t = ±t* = ±2 d_w/b_w), so the velocity terms
+        h0 of eq. (3.6) jump by Δh1 = ρ Δq2' χ̇², Δh2 = ½ ρ Δq3' χ̇² (q2' = μ'Q − μP,
+        q3' = 2μμ'; q1' = 2μP is continuous) and the accelerations by
+        Δ(φ̈, χ̈) = −M0⁻¹ Δh0, while the state and the rest of the field are continuous.
+        With g(u) = |χ| − χ*, ∇g · f⁻ = sign(χ) χ̇, so S − I has one nonzero column, the
+        χ column: (0, 0, Δφ̈, Δχ̈)/χ̇ (∝ χ̇: it vanishes at a grazing crossing). The
+        crossing point is located on the cubic Hermite interpolant of χ over the step
+        (end values and rates, two Newton iterations; no extra field evaluations), the
+        rates there interpolated linearly. A step that crosses both +χ* and −χ* (χ
+        through zero) is not detected: it needs |Δχ| > 2χ* = 22.6° within one step."""
+        p = params
+        t_star = 2.0 * p.d_w / p.b_w
+        chi_s = jnp.arctan(t_star)
+        sgn = jnp.where(u0[1] + u1[1] >= 0, 1.0, -1.0)
+        g0, g1 = sgn * u0[1] - chi_s, sgn * u1[1] - chi_s
+        cross = g0 * g1 < 0
+        d0, d1 = sgn * u0[3] * h, sgn * u1[3] * h
+        th = jnp.clip(g0 / jnp.where(cross, g0 - g1, 1.0), 0.0, 1.0)
+        for _ in range(2):  # Newton on the Hermite cubic of g over the step
+            th2, th3 = th * th, th * th * th
+            H = (2 * th3 - 3 * th2 + 1) * g0 + (th3 - 2 * th2 + th) * d0 + (3 * th2 - 2 * th3) * g1 + (th3 - th2) * d1
+            dH = (6 * th2 - 6 * th) * (g0 - g1) + (3 * th2 - 4 * th + 1) * d0 + (3 * th2 - 2 * th) * d1
+            th = jnp.clip(th - H / jnp.where(dH == 0, 1.0, dH), 0.0, 1.0)
+        th2, th3 = th * th, th * th * th
+        phi_c = ((2 * th3 - 3 * th2 + 1) * u0[0] + (th3 - 2 * th2 + th) * u0[2] * h
+                 + (3 * th2 - 2 * th3) * u1[0] + (th3 - th2) * u1[2] * h)
+        dchi_c = (1.0 - th) * u0[3] + th * u1[3]
+        gs = _sections(phi_c, sgn * chi_s, p)
+        rho = p.rho
+        # jump of μ'/μ crossing outward (trapezoid -> triangle), signed with χ; inward: minus
+        dm = -1.5 * sgn * (t_star + 1.0 / t_star) * jnp.where(g1 > 0, 1.0, -1.0)
+        (q1, q2, q3), _ = _water_inertia(gs)
+        Q = gs.E * gs.cc - gs.X * gs.sc
+        dmu = gs.mu * dm
+        # Δh / χ̇ (Δh ∝ χ̇²)
+        dh1 = rho * dmu * Q * dchi_c
+        dh2 = rho * gs.mu * dmu * dchi_c
+        m11, m12, m22 = 1.0 + rho * q1, rho * q2, rho * q3
+        inv_det = 1.0 / (m11 * m22 - m12 * m12)
+        c_phi = -(m22 * dh1 - m12 * dh2) * inv_det
+        c_chi = -(m11 * dh2 - m12 * dh1) * inv_det
+        col = jnp.stack([jnp.zeros_like(c_phi), jnp.zeros_like(c_phi), c_phi, c_chi])
+        col = jnp.where(cross, col, 0.0)
+        return jnp.zeros((4, 4), col.dtype).at[:, 1].set(col)
+
     def energy(self, u, p):
         """K + P0 − A0 φ (conserved when ν_s = ν_w = 0 and A1 = 0)."""
         q, qd = u[:2], u[2:]
@@ -573,6 +634,31 @@ class _AbstractBoxShip(AbstractFlowModel):
         hw = STEP_SLOSH_PRODUCT_1E12 * (float(accuracy) / 1e-12) ** 0.125
         n = math.ceil(2.0 * math.pi * w_s / (float(params.Omega) * hw) - 1e-9)
         return max(MIN_STEPS_PER_PERIOD, int(n))
+
+    def crossing_steps_per_period(self, params: BoxShipParams, omegas=None) -> np.ndarray:
+        """Fixed Dopri8 steps per period for motions that cross χ*: a constant step with
+        h·ω_s ≤ :data:`STEP_SLOSH_PRODUCT_CROSSING` (0.3), n = ⌈2π ω_s/(Ω · 0.3)⌉, at
+        least :data:`MIN_STEPS_PER_PERIOD` (far more than :meth:`steps_per_period` asks
+        for a smooth motion at the Lyapunov paths' accuracy 1e-4). The Lyapunov scans of the box use
+        it per point (``floodjax scan``: 18 steps at Ω = 7, 62 at Ω = 2 for the default
+        box), so the step is the same at every Ω of the window.
+
+        Below this the fixed-step solution blows up spuriously at many points whose
+        adaptive solution stays valid (:data:`STEP_SLOSH_PRODUCT_CROSSING`); at it about
+        8% of those still do (a scan reports them as failed points, with the reason
+        unknown to the scan). Their error is first order in h across χ* (the field
+        jumps): the fixed-step exponents are estimates there.
+
+        **Arguments**: `params` (concrete; its own Ω unless `omegas` is given), `omegas`:
+        forcing frequencies [rad/s], any shape, the other parameters those of `params`.
+
+        **Returns** integers, the shape of `omegas` (0-d for ``None``).
+        """
+        w = self.natural_frequencies(params)
+        w_s = float(w[1]) if np.all(np.isfinite(w)) else self._upright_sloshing_frequency(params)
+        om = np.asarray(params.Omega if omegas is None else omegas, dtype=float)
+        n = np.ceil(2.0 * math.pi * w_s / (om * STEP_SLOSH_PRODUCT_CROSSING) - 1e-9).astype(np.int64)
+        return np.maximum(n, MIN_STEPS_PER_PERIOD)
 
     def _upright_sloshing_frequency(self, params: BoxShipParams) -> float:
         """The higher linearised frequency at the upright state [rad/s] (|det| form, for

@@ -23,7 +23,7 @@ from ..status import FloodjaxError, Status
 from .quantities import ScanQuantity, make_quantity
 from .result import FORMAT, FORMAT_VERSION, ScanResult, assemble
 from .sharding import agree_on_done, any_process, broadcast_from_writer, check_devices, gather, is_writer, make_mesh, put
-from .store import ChunkLayout, ChunkStore
+from .store import ChunkLayout, ChunkStore, chunk_order
 
 __all__ = ["parameter_scan"]
 
@@ -107,10 +107,11 @@ def _layout(N: int, chunk_size: Optional[int], devices) -> ChunkLayout:
     return ChunkLayout(N, lanes, int(math.ceil(N / lanes)))
 
 
-def _config(model, base, axes, pts, shape, quantity, u0_shared, u0_all, layout, outputs) -> dict:
+def _config(model, base, axes, pts, shape, quantity, u0_shared, u0_all, layout, outputs, steps=None) -> dict:
     """The scan's configuration: what the fingerprint covers."""
     u0 = u0_shared if u0_all is None else u0_all
-    return {
+    extra = {} if steps is None else {"steps_per_period": steps.tolist()}
+    return {**extra,
         "format": FORMAT,
         "version": FORMAT_VERSION,
         "model": type(model).__name__,
@@ -168,9 +169,28 @@ class _Progress:
 class _Kernel(eqx.Module):
     model: object
     quantity: ScanQuantity
+    steps: Optional[jnp.ndarray] = None  # this chunk's steps per period (traced: no recompilation)
 
     def __call__(self, params, u0):
-        return self.quantity.kernel(self.model, params, u0)
+        if self.steps is None:
+            return self.quantity.kernel(self.model, params, u0)
+        return self.quantity.kernel_at_steps(self.model, params, u0, self.steps)
+
+
+def _check_steps(steps, quantity, model, N: int) -> Optional[np.ndarray]:
+    """The per-point steps per period (N,) int, or ``None``."""
+    if steps is None:
+        return None
+    if not (quantity.variable_steps and isinstance(model, AbstractFlowModel)):
+        raise ValueError(f"steps_per_period per point needs a flow model and a fixed-step Lyapunov quantity "
+                         f"(lambda1, spectrum), got {type(model).__name__} and {type(quantity).__name__}")
+    a = np.asarray(steps)
+    if a.ndim == 0:
+        a = np.full(N, a)
+    if a.shape != (N,) or not np.issubdtype(a.dtype, np.integer) or np.any(a < 1):
+        raise ValueError(f"steps_per_period must be an integer >= 1 or {N} of them (one per point), "
+                         f"got shape {a.shape} and dtype {a.dtype}")
+    return a.astype(np.int64)
 
 
 @eqx.filter_jit
@@ -252,6 +272,7 @@ def parameter_scan(
     devices: Optional[Sequence] = None,
     throw: bool = False,
     lock_wait: float = 0.0,
+    steps_per_period: Optional[ArrayLike] = None,
 ) -> ScanResult:
     """Evaluate a per-point quantity over a parameter grid or a batch of parameter sets.
 
@@ -295,6 +316,14 @@ def parameter_scan(
       same directory (its lock file ``floodjax.lock``; 0: refuse at once,
       ``math.inf``: wait). A lock left by a killed process is taken over with a
       ``RuntimeWarning`` (:func:`floodjax.io.lock_directory`).
+    - `steps_per_period`: fixed steps per forcing period per point, (N,) integers in
+      grid order (flattened, rows: y), for the fixed-step Lyapunov quantities of flows
+      (``"lambda1"``, ``"spectrum"``), e.g. a constant step h across the frequency axis
+      (:meth:`~floodjax.BoxShip.steps_per_period` with ``crossing_safe=True``). The
+      points are sorted by it into the chunks and each chunk runs at the most its
+      points ask for: one compilation (the options' ``steps_per_period`` becomes the
+      largest value, the compiled bound; a chunk's count is a traced number, and the
+      unused steps are skipped). ``None`` (default): the options' value everywhere.
 
     **Returns** a :class:`~floodjax.scan.ScanResult`.
 
@@ -319,11 +348,19 @@ def parameter_scan(
     pts, axes, shape = _scan_points(model, base, x, y, points)
     N = int(np.prod(shape))
     u0_shared, u0_all = _initial_states(model, base, u0, N)
+    steps = _check_steps(steps_per_period, quantity, model, N)
+    pts_grid = pts
+    if steps is not None:
+        # points sorted by their step count: each chunk then runs at about its points' count
+        order = chunk_order({"steps_per_period": steps})
+        pts = {k: v[order] for k, v in pts.items()}
+        u0_all = None if u0_all is None else u0_all[order]
+        quantity = quantity.with_max_steps(int(steps.max()))
     outputs = quantity.outputs(model.n_state)
     devices = list(jax.local_devices() if devices is None else devices)
     distributed = check_devices(devices)
     layout = _layout(N, chunk_size, devices)
-    cfg = _config(model, base, axes, pts, shape, quantity, u0_shared, u0_all, layout, outputs)
+    cfg = _config(model, base, axes, pts_grid, shape, quantity, u0_shared, u0_all, layout, outputs, steps)
     manifest = dict(cfg, fingerprint=_fingerprint(cfg), created=time.strftime("%Y-%m-%dT%H:%M:%S"))
 
     writer = is_writer() or not distributed
@@ -360,6 +397,7 @@ def parameter_scan(
             chunks.results, chunks.status = broadcast_from_writer((chunks.results, chunks.status))
 
         kernel = _Kernel(model, quantity)
+        sorted_steps = None if steps is None else steps[order]
         bar = _Progress(N, progress and writer)
         done_points = sum(layout.bounds(c)[1] - layout.bounds(c)[0] for c in skip)
         t_start = time.perf_counter()
@@ -368,6 +406,9 @@ def parameter_scan(
         for c in range(layout.n_chunks):
             if c in skip:
                 continue
+            if sorted_steps is not None:
+                lo, hi = layout.bounds(c)
+                kernel = _Kernel(model, quantity, jnp.asarray(int(sorted_steps[lo:hi].max()), jnp.int32))
             data = chunks.collect(c, _run_kernel(kernel, *chunks.inputs(c, base)))
             if store is not None:
                 store.save_chunk(c, data)
@@ -401,7 +442,17 @@ def parameter_scan(
         stats = {"wall_time_s": elapsed, "n_points": N, "computed_points": computed, "n_chunks": layout.n_chunks,
                  "points_per_s": pps, "n_steps_per_point": quantity.n_steps(model),
                  "devices": [str(d) for d in devices], "damaged_chunks": damaged}
-        res = assemble(chunks.results, chunks.status, shape, axes, pts, manifest, path, stats)
+        results, status = chunks.results, chunks.status
+        if steps is not None:  # back to grid order
+            inv = np.argsort(order)
+            results = {k: v[inv] for k, v in results.items()}
+            status = status[inv]
+            per_chunk = [int(sorted_steps[slice(*layout.bounds(c))].max()) for c in range(layout.n_chunks)]
+            used = np.repeat(per_chunk, [layout.bounds(c)[1] - layout.bounds(c)[0] for c in range(layout.n_chunks)])
+            n_per = quantity.n_steps(model) // int(steps.max())  # periods per point
+            stats["steps_per_period"] = used[inv].reshape(shape)
+            stats["n_steps_per_point"] = int(round(float(np.mean(used)) * n_per))
+        res = assemble(results, status, shape, axes, pts_grid, manifest, path, stats)
         if store is not None:
             store.finish(res)
     finally:

@@ -34,12 +34,26 @@ class ScanQuantity(eqx.Module):
     """
 
     name: ClassVar[str] = "quantity"
+    #: whether :meth:`kernel_at_steps` exists (fixed-step Lyapunov quantities of flows):
+    #: :func:`~floodjax.scan.parameter_scan` can then give every chunk its own steps per
+    #: period (its `steps_per_period` argument)
+    variable_steps: ClassVar[bool] = False
 
     def outputs(self, n: int) -> dict:
         raise NotImplementedError
 
     def kernel(self, model, params, u0) -> dict:
         raise NotImplementedError
+
+    def kernel_at_steps(self, model, params, u0, steps_per_period) -> dict:
+        """:meth:`kernel` at `steps_per_period` fixed steps per period (a traced int32
+        scalar, at most the options' ``steps_per_period``, which is the compiled bound)."""
+        raise NotImplementedError(f"{type(self).__name__} has no per-chunk step count")
+
+    def with_max_steps(self, steps_per_period: int) -> "ScanQuantity":
+        """A copy whose options' ``steps_per_period`` is `steps_per_period` (the compiled
+        bound of :meth:`kernel_at_steps`)."""
+        raise NotImplementedError(f"{type(self).__name__} has no per-chunk step count")
 
     def n_steps(self, model) -> int:
         """Integration steps (map iterations) per point, for the scan's ``stats``
@@ -71,12 +85,12 @@ def _describe(v):
 SpectrumOptions = Union[LyapunovOptions, MapLyapunovOptions]
 
 
-def _spectrum_out(model, params, u0, opts: SpectrumOptions, k: int):
+def _spectrum_out(model, params, u0, opts: SpectrumOptions, k: int, active_steps=None):
     if isinstance(model, AbstractMapModel):
         return map_spectrum_lanes(model, params, u0, k, opts)
     if not isinstance(opts, LyapunovOptions):
         raise TypeError(f"a flow model needs LyapunovOptions, got {type(opts).__name__}")
-    system = lane_integrator_from_options(model, opts)
+    system = lane_integrator_from_options(model, opts, active_steps)
     return flow_spectrum_lanes(
         system, params, u0, k=k, n_transient=opts.n_transient, n_align=opts.n_align, n_average=opts.n_average,
         history_points=opts.history_points, divergence=opts.divergence,
@@ -108,6 +122,7 @@ class Spectrum(ScanQuantity):
 
     options: SpectrumOptions = LyapunovOptions()
     name: ClassVar[str] = "spectrum"
+    variable_steps: ClassVar[bool] = True
 
     def __check_init__(self):
         _check_spectrum_options(self.options)
@@ -126,7 +141,13 @@ class Spectrum(ScanQuantity):
         return out
 
     def kernel(self, model, params, u0):
-        out = _spectrum_out(model, params, u0, self.options, self._k(u0.shape[0]))
+        return self.kernel_at_steps(model, params, u0, None)
+
+    def with_max_steps(self, steps_per_period):
+        return dataclasses.replace(self, options=self.options.replace(steps_per_period=int(steps_per_period)))
+
+    def kernel_at_steps(self, model, params, u0, steps_per_period):
+        out = _spectrum_out(model, params, u0, self.options, self._k(u0.shape[0]), steps_per_period)
         res = {"exponents": out["exponents"], "convergence": convergence(out["history"]), "final_state": out["state"],
                "status": out["status"]}
         if self._divergence() and "mean_divergence" in out:
@@ -151,6 +172,7 @@ class LargestExponent(ScanQuantity):
 
     options: SpectrumOptions = LyapunovOptions()
     name: ClassVar[str] = "lambda1"
+    variable_steps: ClassVar[bool] = True
 
     def __check_init__(self):
         _check_spectrum_options(self.options)
@@ -159,10 +181,16 @@ class LargestExponent(ScanQuantity):
         return {"lambda1": (), "convergence": (), "final_state": (n,)}
 
     def kernel(self, model, params, u0):
+        return self.kernel_at_steps(model, params, u0, None)
+
+    def with_max_steps(self, steps_per_period):
+        return dataclasses.replace(self, options=self.options.replace(steps_per_period=int(steps_per_period)))
+
+    def kernel_at_steps(self, model, params, u0, steps_per_period):
         opts = self.options.replace(n_exponents=1)
         if isinstance(opts, LyapunovOptions):
             opts = opts.replace(divergence=False)
-        out = _spectrum_out(model, params, u0, opts, 1)
+        out = _spectrum_out(model, params, u0, opts, 1, steps_per_period)
         return {"lambda1": out["exponents"][0], "convergence": convergence(out["history"])[0],
                 "final_state": out["state"], "status": out["status"]}
 

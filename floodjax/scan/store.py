@@ -21,7 +21,7 @@ import shutil
 import warnings
 import zipfile
 from pathlib import Path
-from typing import NamedTuple, Union
+from typing import NamedTuple, Optional, Union
 
 import numpy as np
 
@@ -276,6 +276,14 @@ def grid_points(axes) -> dict:
     return {xn: X.ravel(), yn: Y.ravel()}
 
 
+def chunk_order(manifest: dict) -> Optional[np.ndarray]:
+    """The order of the points in the chunks (grid index of the i-th chunked point) of a
+    scan with per-point steps per period (the points sorted by them, stably), else
+    ``None`` (grid order)."""
+    steps = manifest.get("steps_per_period")
+    return None if steps is None else np.argsort(np.asarray(steps), kind="stable")
+
+
 def load_scan(path: Union[str, Path]) -> ScanResult:
     """Load a saved scan: a scan directory (finished or not: chunks not yet computed, or
     damaged, have status ``NOT_COMPUTED``) or a ``result.npz`` file.
@@ -313,6 +321,11 @@ def load_scan(path: Union[str, Path]) -> ScanResult:
         for k in outputs:
             results[k][lo:hi] = z[k]
         status[lo:hi] = z["status"]
+    order = chunk_order(manifest)
+    if order is not None:  # chunks hold the points sorted by their steps per period
+        inv = np.argsort(order)
+        results = {k: v[inv] for k, v in results.items()}
+        status = status[inv]
     if manifest.get("grid") is not None:
         axes = [(a["name"], np.asarray(a["values"])) for a in manifest["grid"]]
         pts = grid_points(axes)

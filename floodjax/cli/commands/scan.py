@@ -102,6 +102,34 @@ def _use_all_cpu_cores() -> None:
         os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={n}".strip()
 
 
+#: parameters that do not change the box ship's sloshing frequency at its rest state
+_FORCING_ONLY = ("Omega", "A1", "psi")
+
+
+def box_steps_per_point(model, params, x, y):
+    """Per-point steps per period (ny, nx) for a Lyapunov scan of the box ship: the same
+    step at every forcing frequency (:meth:`~floodjax.BoxShip.crossing_steps_per_period`,
+    since the water's section change χ* makes coarser fixed steps blow up spuriously);
+    ``None`` for other models."""
+    from ...models.box_ship import _AbstractBoxShip
+
+    if not isinstance(model, _AbstractBoxShip):
+        return None
+    (xn, xv), (yn, yv) = x, y
+    X, Y = np.meshgrid(xv, yv)
+    om = X if xn == "Omega" else (Y if yn == "Omega" else np.full(X.shape, float(params.Omega)))
+    out = np.empty(X.shape, dtype=np.int64)
+    groups = {}  # points by the values of the axes that change the sloshing frequency
+    for idx in np.ndindex(X.shape):
+        key = tuple((n, float(v[idx])) for n, v in ((xn, X), (yn, Y)) if n not in _FORCING_ONLY)
+        groups.setdefault(key, []).append(idx)
+    for key, idxs in groups.items():
+        rows, cols = np.array(idxs).T
+        out[rows, cols] = model.crossing_steps_per_period(params.replace(**dict(key)) if key else params,
+                                                          om[rows, cols])
+    return out
+
+
 def run(args) -> int:
     _use_all_cpu_cores()
     from ...io import FileFormatError
@@ -120,7 +148,12 @@ def run(args) -> int:
             raise CLIError(f"{flag}: unknown parameter {name!r} for {type(params).__name__}; known parameters: "
                            f"{', '.join(names)}")
     corners = [params.replace(**{x[0]: float(a), y[0]: float(b)}) for a in (x[1][0], x[1][-1]) for b in (y[1][0], y[1][-1])]
+    per_point = None
+    if args.steps_per_period is None and args.quantity in ("lambda1", "spectrum"):
+        per_point = box_steps_per_point(model, params, x, y)
     resolve_steps_per_period(args, model, corners)
+    if per_point is not None:
+        args.steps_per_period = int(per_point.max())
     if args.quantity in ("lambda1", "spectrum"):
         opts = lyapunov_options(args)
         quantity = LargestExponent(opts) if args.quantity == "lambda1" else Spectrum(opts)
@@ -132,11 +165,14 @@ def run(args) -> int:
         except (TypeError, ValueError) as e:
             raise CLIError(str(e)) from None
     quiet = args.quiet or args.json
+    steps_note = (f"{args.steps_per_period} steps per period" if per_point is None else
+                  f"{int(per_point.min())}–{int(per_point.max())} steps per period (the same step at every Ω)")
     progress(f"scanning {x[0]} × {y[0]} ({len(x[1])} × {len(y[1])} points) of {type(model).__name__} "
-             f"for {args.quantity} into {args.out} ...", quiet=quiet)
+             f"for {args.quantity} into {args.out}, {steps_note} ...", quiet=quiet)
     try:
         res = parameter_scan(model, params, x=x, y=y, quantity=quantity, chunk_size=args.chunk_size, path=args.out,
-                             overwrite=args.overwrite, progress=not quiet, lock_wait=args.wait)
+                             overwrite=args.overwrite, progress=not quiet, lock_wait=args.wait,
+                             steps_per_period=None if per_point is None else per_point.ravel())
     except FileFormatError as e:
         raise CLIError(str(e)) from None
     fig = None
@@ -160,6 +196,8 @@ def run(args) -> int:
         "result_file": str(args.out / "result.npz"),
         "figure": fig,
         "failed_points": res.n_failed,
+        "steps_per_period": ([args.steps_per_period] * 2 if per_point is None
+                             else [int(per_point.min()), int(per_point.max())]),
         "computed_points": timing.get("computed_points"),
         "elapsed_s": timing.get("elapsed_s"),
         "points_per_s": timing.get("points_per_s"),

@@ -1,0 +1,55 @@
+"""Scans with a step count per point (the box ship's constant-step scans): points sorted
+into chunks by their steps per period, one compilation, results back in grid order."""
+
+import numpy as np
+import pytest
+
+import floodjax as fj
+from floodjax.lyapunov import LyapunovOptions
+from floodjax.scan import LargestExponent, load_scan
+
+
+@pytest.fixture(scope="module")
+def duffing():
+    return fj.Duffing(), fj.DuffingParams(delta=0.2, alpha=1.0, beta=1.0, gamma=0.3, Omega=1.2)
+
+
+def _q(n):
+    return LargestExponent(LyapunovOptions(n_transient=5, n_align=2, n_average=20, steps_per_period=n))
+
+
+def test_per_point_steps_equal_uniform_scans(duffing, tmp_path):
+    """A 3 x 2 grid with 10 steps per period at some points and 20 at the others, chunks of
+    3 (so each chunk holds one step count), equals point by point the uniform scans at 10
+    and at 20 steps: the same arithmetic (step tau/n, the same tableau and forcing phases),
+    so to 1e-12 relative. The per-point scan compiles once (the chunk's count is traced),
+    and reports the steps each point ran at; loading it back from its chunks (no
+    result.npz) gives the same grid-ordered values."""
+    m, p = duffing
+    x = ("Omega", np.array([0.9, 1.2, 1.5]))
+    y = ("gamma", np.array([0.2, 0.35]))
+    steps = np.array([10, 20, 20, 10, 20, 10])  # grid order: rows are gamma
+    res = fj.parameter_scan(m, p, x=x, y=y, quantity=_q(20), steps_per_period=steps, chunk_size=3,
+                            progress=False, path=tmp_path / "s")
+    u10 = fj.parameter_scan(m, p, x=x, y=y, quantity=_q(10), progress=False)
+    u20 = fj.parameter_scan(m, p, x=x, y=y, quantity=_q(20), progress=False)
+    ref = np.where(steps.reshape(2, 3) == 10, u10["lambda1"], u20["lambda1"])
+    assert np.all(res.status == 0)
+    np.testing.assert_allclose(res["lambda1"], ref, rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal(res.stats["steps_per_period"], steps.reshape(2, 3))
+    (tmp_path / "s" / "result.npz").unlink()
+    again = load_scan(tmp_path / "s")
+    np.testing.assert_allclose(again["lambda1"], res["lambda1"], rtol=0, atol=0)
+
+
+def test_per_point_steps_bad_input(duffing):
+    """A wrong number of step counts, non-integers, or a quantity without fixed steps are
+    ValueErrors naming steps_per_period, before compiling."""
+    m, p = duffing
+    pts = {"Omega": np.array([1.0, 1.1])}
+    with pytest.raises(ValueError, match="steps_per_period"):
+        fj.parameter_scan(m, p, points=pts, quantity=_q(10), steps_per_period=np.array([10, 20, 30]), progress=False)
+    with pytest.raises(ValueError, match="steps_per_period"):
+        fj.parameter_scan(m, p, points=pts, quantity=_q(10), steps_per_period=np.array([10.5, 20.0]), progress=False)
+    with pytest.raises(ValueError, match="steps_per_period"):
+        fj.parameter_scan(m, p, points=pts, quantity="spread", steps_per_period=np.array([10, 20]), progress=False)
