@@ -15,6 +15,14 @@ fused lanes compile for minutes) and, with ``--scan``, a 64×64 λ1 scan
 (``LargestExponent``, 200 + 500 periods). Each line prints the first call (compile + run,
 wall and CPU) and the best warm call, and the ratios box/flooded and before/after.
 
+With ``--crossing``: the survival check behind ``BoxShip.crossing_steps_per_period``
+(16×16 grid of the default window, 300 periods from the rest state: fixed Dopri8 and Tsit5
+steps at a constant h·ω_s against adaptive Dopri8 at rtol = atol = 1e-9; a point "fails" when
+its state leaves the validity range or becomes non-finite). With ``--scan`` the box's
+64×64 λ1 scan runs both ways: 10 steps per period everywhere (the old default) and the
+constant step of ``crossing_steps_per_period`` per point with Tsit5 (what ``floodjax scan``
+does).
+
 With ``--accuracy``: the one-period accuracy check behind ``BoxShip.steps_per_period``
 (attractor states of the default box over Ω ∈ {1.5, 2, 3.5, 5, 7}, A1 ∈ {0.1, 0.3, 0.5,
 0.7, 1.0}; max-norm error of one period against 1000 steps, rolled stages).
@@ -116,11 +124,61 @@ def accuracy_check():
         print(f"  {W:3.1f}  {A:3.1f} " + " ".join(f"{res[n][i]:8.1e}" for n in ns) + f"   {spp}")
 
 
+def crossing_check(products=(1.0, 0.5, 0.3), g=16, n_periods=300):
+    """Survival of fixed Dopri8 and Tsit5 steps at a constant h·ω_s against adaptive steps."""
+    from floodjax.flow import rk_step
+
+    m = fj.BoxShip()
+    base = fj.default_box_params(A1=0.0)
+    ws = float(m.natural_frequencies(base)[1])
+    om, a1 = np.meshgrid(np.linspace(2, 7, g), np.linspace(0, 0.8, g))
+    W, A = om.ravel(), a1.ravel()
+    u_rest = jnp.asarray(m.rest_state(base))
+
+    def fixed(w, a, n, nmax, tab):  # n steps per period, a loop of nmax (lanes with their own n)
+        p = base.replace(Omega=w, A1=a)
+        h = 2 * jnp.pi / w / n
+
+        def period(u, k):
+            def step(u, j):
+                un = rk_step(m.vector_field, (k * n + j) * h, u, h, p, tab)
+                return jnp.where(j < n, un, u), None
+
+            u, _ = jax.lax.scan(step, u, jnp.arange(nmax))
+            return u, jnp.all(jnp.isfinite(u))
+
+        _, ok = jax.lax.scan(period, u_rest, jnp.arange(n_periods))
+        return jnp.all(ok)
+
+    def adaptive(w, a):
+        p = base.replace(Omega=w, A1=a)
+        T = 2 * jnp.pi / w
+        sol = diffrax.diffeqsolve(diffrax.ODETerm(m.vector_field), diffrax.Dopri8(), 0.0, n_periods * T, None, u_rest,
+                                  p, saveat=diffrax.SaveAt(t1=True),
+                                  stepsize_controller=diffrax.PIDController(rtol=1e-9, atol=1e-9, dtmax=T / 32),
+                                  max_steps=n_periods * 300, throw=False)
+        return jnp.all(jnp.isfinite(sol.ys)) & (sol.result == diffrax.RESULTS.successful)
+
+    ad = np.asarray(jax.jit(jax.vmap(adaptive))(jnp.asarray(W), jnp.asarray(A)))
+    print(f"\nsurvival over {n_periods} periods, {g}x{g} grid (Ω 2–7, A1 0–0.8), from the rest state")
+    print(f"  adaptive Dopri8 (1e-9): {ad.sum()} of {g * g} stay valid")
+    for solver in (diffrax.Dopri8(), diffrax.Tsit5()):
+        tab = explicit_tableau(solver)
+        for c in products:
+            n = np.maximum(10, np.ceil(2 * np.pi * ws / (W * c))).astype(np.int32)
+            ok = np.asarray(jax.jit(jax.vmap(lambda w, a, k: fixed(w, a, k, int(n.max()), tab)))(
+                jnp.asarray(W), jnp.asarray(A), jnp.asarray(n)))
+            print(f"  fixed {type(solver).__name__}, h·ω_s = {c}: {n.min()}–{n.max()} steps/period (mean "
+                  f"{n.mean():.1f}); spurious failures (adaptive valid) {np.sum(~ok & ad)}; survives where adaptive "
+                  f"fails {np.sum(ok & ~ad)}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats, no Newton")
     ap.add_argument("--scan", action="store_true", help="also time a 64x64 λ1 scan (box and flooded)")
     ap.add_argument("--accuracy", action="store_true", help="also print the one-period accuracy table")
+    ap.add_argument("--crossing", action="store_true", help="also run the survival check of fixed steps across χ*")
     ap.add_argument("--lagrangian-lyapunov", action="store_true", help="also time the Lagrangian's Lyapunov spectrum")
     a = ap.parse_args(argv)
     rep = 2 if a.quick else 5
@@ -168,12 +226,29 @@ def main(argv=None):
             om, a1 = np.meshgrid(np.linspace(lo, hi, g), np.linspace(0.0, 0.8, g))
             pts = {"Omega": om.ravel(), "A1": a1.ravel()}
             q = LargestExponent(opts)
-            rows[label] = timed(lambda: fj.parameter_scan(m, p, points=pts, quantity=q, progress=False)["lambda1"], 1)
-        report("64x64 λ1 scan (LargestExponent, 200 + 500 periods, 10 steps/period; box window Ω 2–7)", rows,
-               per=g * g * 700 * 10)
+            q_cross = LargestExponent(opts.replace(solver=diffrax.Tsit5()))
+            res = {}
+
+            def scan(steps=None):
+                res["r"] = fj.parameter_scan(m, p, points=pts, quantity=q if steps is None else q_cross,
+                                             progress=False, steps_per_period=steps)
+                return res["r"]["lambda1"]
+
+            rows[label] = timed(scan, 1)
+            print(f"  {label}: {res['r'].n_failed} of {g * g} points failed (10 steps/period)")
+            if label.startswith("box"):
+                steps = m.crossing_steps_per_period(p, pts["Omega"])
+                rows["box_ship, constant step"] = timed(lambda: scan(steps), 1)
+                print(f"  box_ship, constant step (Tsit5, {steps.min()}–{steps.max()} steps/period, mean "
+                      f"{steps.mean():.1f}): "
+                      f"{res['r'].n_failed} of {g * g} points failed")
+        report("64x64 λ1 scan (LargestExponent, 200 + 500 periods, 10 steps/period unless said; box window Ω 2–7; "
+               "one CPU device: floodjax scan shards over all cores)", rows)
 
     if a.accuracy:
         accuracy_check()
+    if a.crossing:
+        crossing_check()
 
 
 if __name__ == "__main__":

@@ -53,3 +53,27 @@ def test_per_point_steps_bad_input(duffing):
         fj.parameter_scan(m, p, points=pts, quantity=_q(10), steps_per_period=np.array([10.5, 20.0]), progress=False)
     with pytest.raises(ValueError, match="steps_per_period"):
         fj.parameter_scan(m, p, points=pts, quantity="spread", steps_per_period=np.array([10, 20]), progress=False)
+
+
+def test_cli_box_scan_uses_a_constant_step(capsys, tmp_path):
+    """``floodjax scan --model box_ship`` (no --steps-per-period) runs every point at the
+    same step h = 0.3/omega_s (BoxShip.crossing_steps_per_period: 62 steps per period at
+    Omega = 2, 18 at Omega = 7 for the default box; omega_s = 5.883 rad/s, so
+    ceil(2 pi 5.883/(Omega 0.3))) with Tsit5, and says so; an explicit --steps-per-period
+    gives every point that count with Dopri8, as before."""
+    import json
+
+    from floodjax.cli import main
+
+    args = ["scan", "--model", "box_ship", "--x", "Omega:2:7:2", "--y", "A1:0.1:0.1:1", "--transient", "2",
+            "--align", "1", "--average", "3", "--plot", "", "--quiet", "--json"]
+    assert main(args + ["--out", str(tmp_path / "a")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["steps_per_period"] == [18, 62]
+    res = load_scan(tmp_path / "a")
+    assert res.manifest["steps_per_period"] == [62, 18]  # grid order
+    assert res.manifest["quantity"]["options"]["solver"]["type"] == "Tsit5"
+    assert main(args + ["--out", str(tmp_path / "b"), "--steps-per-period", "12"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["steps_per_period"] == [12, 12]
+    assert load_scan(tmp_path / "b").manifest["quantity"]["options"]["solver"]["type"] == "Dopri8"

@@ -93,16 +93,18 @@ CHI_LIMIT = math.radians(80.0)
 STEP_SLOSH_PRODUCT_1E12 = 0.35
 #: the fewest fixed steps per period :meth:`BoxShip.steps_per_period` returns (chosen)
 MIN_STEPS_PER_PERIOD = 10
-#: the largest h·ω_s of fixed Dopri8 steps for motions that cross the water's section
-#: change χ* (:meth:`BoxShip.crossing_steps_per_period`). Chosen from the survival check
-#: of ``benchmarks/bench_box_ship.py --crossing`` (16×16 grid of the default window,
-#: 300 periods from the rest state, against adaptive Dopri8 at rtol = atol = 1e-9): of
-#: the 238 points the adaptive solution keeps inside the validity range, fixed steps at
+#: the largest h·ω_s of fixed steps for motions that cross the water's section change χ*
+#: (:meth:`BoxShip.crossing_steps_per_period`). Chosen from the survival check of
+#: ``benchmarks/bench_box_ship.py --crossing`` (16×16 grid of the default window, 300
+#: periods from the rest state, against adaptive Dopri8 at rtol = atol = 1e-9): of the
+#: 238 points the adaptive solution keeps inside the validity range, fixed steps at
 #: h·ω_s = 1.0 / 0.5 / 0.3 (mean 12 / 19 / 32 steps per period) lose 90 / 60 / 20 to a
-#: spurious blow-up, and none survives where the adaptive solution leaves the range.
-#: At the switch the field jumps, so the fixed-step error is first order there; the
-#: blow-ups start when a step straddling χ* kicks χ̇ and the χ̇² terms of the triangle
-#: regime amplify it (December 2026).
+#: spurious blow-up with Dopri8 and 69 / 21 / 3 with Tsit5 (half the stages: the scans
+#: use it), and none survives where the adaptive solution leaves the range. At the
+#: switch the field jumps, so the fixed-step error is first order there whatever the
+#: method; the blow-ups start when a step straddling χ* kicks χ̇ and the χ̇² terms of the
+#: triangle regime amplify it (Dopri8's large stage coefficients amplify the kick more;
+#: December 2026).
 STEP_SLOSH_PRODUCT_CROSSING = 0.3
 
 
@@ -636,17 +638,17 @@ class _AbstractBoxShip(AbstractFlowModel):
         return max(MIN_STEPS_PER_PERIOD, int(n))
 
     def crossing_steps_per_period(self, params: BoxShipParams, omegas=None) -> np.ndarray:
-        """Fixed Dopri8 steps per period for motions that cross χ*: a constant step with
+        """Fixed steps per period for motions that cross χ*: a constant step with
         h·ω_s ≤ :data:`STEP_SLOSH_PRODUCT_CROSSING` (0.3), n = ⌈2π ω_s/(Ω · 0.3)⌉, at
         least :data:`MIN_STEPS_PER_PERIOD` (far more than :meth:`steps_per_period` asks
         for a smooth motion at the Lyapunov paths' accuracy 1e-4). The Lyapunov scans of the box use
-        it per point (``floodjax scan``: 18 steps at Ω = 7, 62 at Ω = 2 for the default
-        box), so the step is the same at every Ω of the window.
+        it per point with Tsit5 (``floodjax scan``: 18 steps at Ω = 7, 62 at Ω = 2 for the
+        default box), so the step is the same at every Ω of the window.
 
         Below this the fixed-step solution blows up spuriously at many points whose
         adaptive solution stays valid (:data:`STEP_SLOSH_PRODUCT_CROSSING`); at it about
-        8% of those still do (a scan reports them as failed points, with the reason
-        unknown to the scan). Their error is first order in h across χ* (the field
+        1% of those still do with Tsit5, 8% with Dopri8 (a scan reports them as failed
+        points, with the reason unknown to the scan). Their error is first order in h across χ* (the field
         jumps): the fixed-step exponents are estimates there.
 
         **Arguments**: `params` (concrete; its own Ω unless `omegas` is given), `omegas`:

@@ -319,7 +319,8 @@ def parameter_scan(
     - `steps_per_period`: fixed steps per forcing period per point, (N,) integers in
       grid order (flattened, rows: y), for the fixed-step Lyapunov quantities of flows
       (``"lambda1"``, ``"spectrum"``), e.g. a constant step h across the frequency axis
-      (:meth:`~floodjax.BoxShip.steps_per_period` with ``crossing_safe=True``). The
+      (:meth:`floodjax.BoxShip.crossing_steps_per_period`, what ``floodjax scan`` uses
+      for the box ship). The
       points are sorted by it into the chunks and each chunk runs at the most its
       points ask for: one compilation (the options' ``steps_per_period`` becomes the
       largest value, the compiled bound; a chunk's count is a traced number, and the

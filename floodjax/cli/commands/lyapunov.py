@@ -30,7 +30,8 @@ def add_lyapunov_arguments(p, *, transient: int = 200, average: int = 500) -> No
                    help="fixed Runge–Kutta steps per forcing period / per --interval (default: the model's "
                    "choice from its one-period accuracy check, model.steps_per_period; 10 for models "
                    "that state none)")
-    g.add_argument("--solver", default="dopri8", choices=_SOLVERS, help="Runge–Kutta tableau (default dopri8)")
+    g.add_argument("--solver", default=None, choices=_SOLVERS,
+                   help="Runge–Kutta tableau (default dopri8; tsit5 for a box-ship scan, see floodjax scan)")
     g.add_argument("--interval", type=float, default=1.0,
                    help="re-orthonormalisation interval of an autonomous flow [time units] (default 1)")
     g.add_argument("--n-exponents", type=int, default=None, help="how many exponents (default: all)")
@@ -79,7 +80,7 @@ def lyapunov_options(args, **overrides):
 
     from ...lyapunov import LyapunovOptions
 
-    solver = {"dopri8": diffrax.Dopri8, "dopri5": diffrax.Dopri5, "tsit5": diffrax.Tsit5}[args.solver]()
+    solver = {"dopri8": diffrax.Dopri8, "dopri5": diffrax.Dopri5, "tsit5": diffrax.Tsit5}[args.solver or "dopri8"]()
     kw = dict(
         n_transient=args.transient, n_average=args.average, n_align=args.align,
         steps_per_period=args.steps_per_period, solver=solver, interval=args.interval,

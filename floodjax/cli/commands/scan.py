@@ -109,8 +109,9 @@ _FORCING_ONLY = ("Omega", "A1", "psi")
 def box_steps_per_point(model, params, x, y):
     """Per-point steps per period (ny, nx) for a Lyapunov scan of the box ship: the same
     step at every forcing frequency (:meth:`~floodjax.BoxShip.crossing_steps_per_period`,
-    since the water's section change χ* makes coarser fixed steps blow up spuriously);
-    ``None`` for other models."""
+    since the water's section change χ* makes coarser fixed steps blow up spuriously; the
+    command then integrates with Tsit5 unless --solver says otherwise); ``None`` for
+    other models."""
     from ...models.box_ship import _AbstractBoxShip
 
     if not isinstance(model, _AbstractBoxShip):
@@ -135,6 +136,7 @@ def run(args) -> int:
     from ...io import FileFormatError
     from ...scan import LargestExponent, Period, Spectrum, StroboscopicSpread, parameter_scan
     from ...scan.driver import default_axis
+    from ...status import Status
 
     model, params, _ = resolve_model_and_params(args)
     try:
@@ -154,6 +156,8 @@ def run(args) -> int:
     resolve_steps_per_period(args, model, corners)
     if per_point is not None:
         args.steps_per_period = int(per_point.max())
+        if args.solver is None:  # fewer stages, and fewer spurious blow-ups across χ* (BoxShip)
+            args.solver = "tsit5"
     if args.quantity in ("lambda1", "spectrum"):
         opts = lyapunov_options(args)
         quantity = LargestExponent(opts) if args.quantity == "lambda1" else Spectrum(opts)
@@ -166,7 +170,8 @@ def run(args) -> int:
             raise CLIError(str(e)) from None
     quiet = args.quiet or args.json
     steps_note = (f"{args.steps_per_period} steps per period" if per_point is None else
-                  f"{int(per_point.min())}–{int(per_point.max())} steps per period (the same step at every Ω)")
+                  f"{int(per_point.min())}–{int(per_point.max())} {args.solver} steps per period (the same step "
+                  "at every Ω)")
     progress(f"scanning {x[0]} × {y[0]} ({len(x[1])} × {len(y[1])} points) of {type(model).__name__} "
              f"for {args.quantity} into {args.out}, {steps_note} ...", quiet=quiet)
     try:
@@ -204,6 +209,16 @@ def run(args) -> int:
         "min": float(np.nanmin(vals)) if np.any(np.isfinite(vals)) else None,
         "max": float(np.nanmax(vals)) if np.any(np.isfinite(vals)) else None,
     }
+    if per_point is not None and res.n_failed:
+        st = np.asarray(res.status)
+        i = np.unravel_index(int(np.argmax((st != 0) & (st != int(Status.NOT_COMPUTED)))), st.shape)
+        where = " ".join(f"{n}={float(v[i]):.6g}" for n, v in res.points.items())
+        summary["failed_note"] = (
+            "in the box model most failed points are motions that leave its validity range (capsize: the deck "
+            "immerses or |χ| reaches 80°); a few (about 1% of the valid points in the survival check) are "
+            "fixed-step artefacts at the water's section change χ*. The scan does not tell them apart: "
+            f"'floodjax lyapunov --model {model.name} --set {where.replace(' ', ' --set ')}' explains one point "
+            "(the first failed one here)")
     if name == "lambda1":
         summary["fraction_chaotic"] = float(np.mean(vals[np.isfinite(vals)] > 0.01)) if np.any(np.isfinite(vals)) else None
     if args.json:
@@ -211,6 +226,8 @@ def run(args) -> int:
         return 0
     print(f"scan of {args.quantity}: {summary['shape'][0]} × {summary['shape'][1]} points, "
           f"{summary['failed_points']} failed; data in {summary['result_file']}")
+    if "failed_note" in summary:
+        print(f"  failed points: {summary['failed_note']}")
     if summary["computed_points"]:
         print(f"  computed {summary['computed_points']} points in {summary['elapsed_s']:.1f} s "
               f"({summary['points_per_s']:.0f} points/s)")
