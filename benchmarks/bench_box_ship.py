@@ -124,6 +124,37 @@ def accuracy_check():
         print(f"  {W:3.1f}  {A:3.1f} " + " ".join(f"{res[n][i]:8.1e}" for n in ns) + f"   {spp}")
 
 
+def scan_bench(opts):
+    """The 64×64 λ1 scans (one call each, compilation included: what a user waits for), on
+    all local devices: flooded ship and box at 10 Dopri8 steps per period (the old box
+    default), and the box at its constant step with Tsit5 (what ``floodjax scan`` does)."""
+    from floodjax.scan import LargestExponent
+
+    def once(fn):
+        t, c = time.perf_counter(), time.process_time()
+        out = fn()
+        return out, time.perf_counter() - t, time.process_time() - c
+
+    g = 64
+    print(f"\n64x64 λ1 scans (LargestExponent, 200 + 10 + 500 periods; {len(jax.local_devices())} device(s); one call "
+          "each, compilation included)")
+    for label, (m, p) in models(0.0).items():
+        if "lagrangian" in label:
+            continue
+        lo, hi = m.parameter_window["Omega"]
+        om, a1 = np.meshgrid(np.linspace(lo, hi, g), np.linspace(0.0, 0.8, g))
+        pts = {"Omega": om.ravel(), "A1": a1.ravel()}
+        runs = [("10 Dopri8 steps/period", LargestExponent(opts), None)]
+        if label.startswith("box"):
+            steps = m.crossing_steps_per_period(p, pts["Omega"])
+            runs.append((f"Tsit5, constant step ({steps.min()}–{steps.max()} steps/period, mean {steps.mean():.1f})",
+                         LargestExponent(opts.replace(solver=diffrax.Tsit5())), steps))
+        for what, q, steps in runs:
+            r, wall, cpu = once(lambda: fj.parameter_scan(m, p, points=pts, quantity=q, progress=False,
+                                                          steps_per_period=steps))
+            print(f"  {label:18s} {what}: {wall:6.1f} s wall, {cpu:6.1f} s CPU; {r.n_failed} of {g * g} points failed")
+
+
 def crossing_check(products=(1.0, 0.5, 0.3), g=16, n_periods=300):
     """Survival of fixed Dopri8 and Tsit5 steps at a constant h·ω_s against adaptive steps."""
     from floodjax.flow import rk_step
@@ -179,11 +210,18 @@ def main(argv=None):
     ap.add_argument("--scan", action="store_true", help="also time a 64x64 λ1 scan (box and flooded)")
     ap.add_argument("--accuracy", action="store_true", help="also print the one-period accuracy table")
     ap.add_argument("--crossing", action="store_true", help="also run the survival check of fixed steps across χ*")
+    ap.add_argument("--only", choices=["scan", "crossing"], default=None, help="run only this part")
     ap.add_argument("--lagrangian-lyapunov", action="store_true", help="also time the Lagrangian's Lyapunov spectrum")
     a = ap.parse_args(argv)
     rep = 2 if a.quick else 5
     print(f"{os.cpu_count()} CPU cores; load average {os.getloadavg()[0]:.2f} (a shared machine: compare ratios)")
 
+    if a.only == "crossing":
+        crossing_check()
+        return
+    if a.only == "scan":
+        scan_bench(LyapunovOptions(n_transient=200, n_average=500, steps_per_period=10))
+        return
     n_per, spp = 100, 60
     fixed = fj.IntegratorOptions(steps_per_period=spp)
     rows = {}
@@ -215,35 +253,7 @@ def main(argv=None):
     report("Lyapunov spectrum: 200 + 500 periods, Dopri8 10 steps/period (A1 = 0.3)", rows, per=700 * 10)
 
     if a.scan:
-        from floodjax.scan import LargestExponent
-
-        rows = {}
-        g = 64
-        for label, (m, p) in models(0.0).items():
-            if "lagrangian" in label:
-                continue
-            lo, hi = m.parameter_window["Omega"]
-            om, a1 = np.meshgrid(np.linspace(lo, hi, g), np.linspace(0.0, 0.8, g))
-            pts = {"Omega": om.ravel(), "A1": a1.ravel()}
-            q = LargestExponent(opts)
-            q_cross = LargestExponent(opts.replace(solver=diffrax.Tsit5()))
-            res = {}
-
-            def scan(steps=None):
-                res["r"] = fj.parameter_scan(m, p, points=pts, quantity=q if steps is None else q_cross,
-                                             progress=False, steps_per_period=steps)
-                return res["r"]["lambda1"]
-
-            rows[label] = timed(scan, 1)
-            print(f"  {label}: {res['r'].n_failed} of {g * g} points failed (10 steps/period)")
-            if label.startswith("box"):
-                steps = m.crossing_steps_per_period(p, pts["Omega"])
-                rows["box_ship, constant step"] = timed(lambda: scan(steps), 1)
-                print(f"  box_ship, constant step (Tsit5, {steps.min()}–{steps.max()} steps/period, mean "
-                      f"{steps.mean():.1f}): "
-                      f"{res['r'].n_failed} of {g * g} points failed")
-        report("64x64 λ1 scan (LargestExponent, 200 + 500 periods, 10 steps/period unless said; box window Ω 2–7; "
-               "one CPU device: floodjax scan shards over all cores)", rows)
+        scan_bench(opts)
 
     if a.accuracy:
         accuracy_check()

@@ -625,7 +625,10 @@ class _AbstractBoxShip(AbstractFlowModel):
         1e-5–1e-2 for 10–120 steps on the large-amplitude attractors of the default box
         (A1 ≥ 0.5 at Ω ≤ 5), whatever n. Use adaptive steps (which shrink at the switch)
         for accurate trajectories there; fixed-step Lyapunov exponents there are
-        estimates of the same dynamics, not converged to the tolerance.
+        estimates of the same dynamics, not converged to the tolerance. Coarse fixed
+        steps across χ* also blow up spuriously: scans of the box use
+        :meth:`crossing_steps_per_period` instead (what ``floodjax scan`` does), and the
+        tangent gets its jump from :meth:`saltation`.
 
         **Raises** ``ValueError`` unless 0 < accuracy < 1.
         """
