@@ -102,11 +102,41 @@ def _use_all_cpu_cores() -> None:
         os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={n}".strip()
 
 
+#: parameters that do not change the box ship's sloshing frequency at its rest state
+_FORCING_ONLY = ("Omega", "A1", "psi")
+
+
+def box_steps_per_point(model, params, x, y):
+    """Per-point steps per period (ny, nx) for a Lyapunov scan of the box ship: the same
+    step at every forcing frequency (:meth:`~floodjax.BoxShip.crossing_steps_per_period`,
+    since the water's section change χ* makes coarser fixed steps blow up spuriously; the
+    command then integrates with Tsit5 unless --solver says otherwise); ``None`` for
+    other models."""
+    from ...models.box_ship import _AbstractBoxShip
+
+    if not isinstance(model, _AbstractBoxShip):
+        return None
+    (xn, xv), (yn, yv) = x, y
+    X, Y = np.meshgrid(xv, yv)
+    om = X if xn == "Omega" else (Y if yn == "Omega" else np.full(X.shape, float(params.Omega)))
+    out = np.empty(X.shape, dtype=np.int64)
+    groups = {}  # points by the values of the axes that change the sloshing frequency
+    for idx in np.ndindex(X.shape):
+        key = tuple((n, float(v[idx])) for n, v in ((xn, X), (yn, Y)) if n not in _FORCING_ONLY)
+        groups.setdefault(key, []).append(idx)
+    for key, idxs in groups.items():
+        rows, cols = np.array(idxs).T
+        out[rows, cols] = model.crossing_steps_per_period(params.replace(**dict(key)) if key else params,
+                                                          om[rows, cols])
+    return out
+
+
 def run(args) -> int:
     _use_all_cpu_cores()
     from ...io import FileFormatError
     from ...scan import LargestExponent, Period, Spectrum, StroboscopicSpread, parameter_scan
     from ...scan.driver import default_axis
+    from ...status import Status
 
     model, params, _ = resolve_model_and_params(args)
     try:
@@ -120,7 +150,14 @@ def run(args) -> int:
             raise CLIError(f"{flag}: unknown parameter {name!r} for {type(params).__name__}; known parameters: "
                            f"{', '.join(names)}")
     corners = [params.replace(**{x[0]: float(a), y[0]: float(b)}) for a in (x[1][0], x[1][-1]) for b in (y[1][0], y[1][-1])]
+    per_point = None
+    if args.steps_per_period is None and args.quantity in ("lambda1", "spectrum"):
+        per_point = box_steps_per_point(model, params, x, y)
     resolve_steps_per_period(args, model, corners)
+    if per_point is not None:
+        args.steps_per_period = int(per_point.max())
+        if args.solver is None:  # fewer stages, and fewer spurious blow-ups across χ* (BoxShip)
+            args.solver = "tsit5"
     if args.quantity in ("lambda1", "spectrum"):
         opts = lyapunov_options(args)
         quantity = LargestExponent(opts) if args.quantity == "lambda1" else Spectrum(opts)
@@ -132,11 +169,15 @@ def run(args) -> int:
         except (TypeError, ValueError) as e:
             raise CLIError(str(e)) from None
     quiet = args.quiet or args.json
+    steps_note = (f"{args.steps_per_period} steps per period" if per_point is None else
+                  f"{int(per_point.min())}–{int(per_point.max())} {args.solver} steps per period (the same step "
+                  "at every Ω)")
     progress(f"scanning {x[0]} × {y[0]} ({len(x[1])} × {len(y[1])} points) of {type(model).__name__} "
-             f"for {args.quantity} into {args.out} ...", quiet=quiet)
+             f"for {args.quantity} into {args.out}, {steps_note} ...", quiet=quiet)
     try:
         res = parameter_scan(model, params, x=x, y=y, quantity=quantity, chunk_size=args.chunk_size, path=args.out,
-                             overwrite=args.overwrite, progress=not quiet, lock_wait=args.wait)
+                             overwrite=args.overwrite, progress=not quiet, lock_wait=args.wait,
+                             steps_per_period=None if per_point is None else per_point.ravel())
     except FileFormatError as e:
         raise CLIError(str(e)) from None
     fig = None
@@ -160,12 +201,24 @@ def run(args) -> int:
         "result_file": str(args.out / "result.npz"),
         "figure": fig,
         "failed_points": res.n_failed,
+        "steps_per_period": ([args.steps_per_period] * 2 if per_point is None
+                             else [int(per_point.min()), int(per_point.max())]),
         "computed_points": timing.get("computed_points"),
         "elapsed_s": timing.get("elapsed_s"),
         "points_per_s": timing.get("points_per_s"),
         "min": float(np.nanmin(vals)) if np.any(np.isfinite(vals)) else None,
         "max": float(np.nanmax(vals)) if np.any(np.isfinite(vals)) else None,
     }
+    if per_point is not None and res.n_failed:
+        st = np.asarray(res.status)
+        i = np.unravel_index(int(np.argmax((st != 0) & (st != int(Status.NOT_COMPUTED)))), st.shape)
+        where = " ".join(f"{n}={float(v[i]):.6g}" for n, v in res.points.items())
+        summary["failed_note"] = (
+            "in the box model most failed points are motions that leave its validity range (capsize: the deck "
+            "immerses or |χ| reaches 80°); a few (about 1% of the valid points in the survival check) are "
+            "fixed-step artefacts at the water's section change χ*. The scan does not tell them apart: "
+            f"'floodjax lyapunov --model {model.name} --set {where.replace(' ', ' --set ')}' explains one point "
+            "(the first failed one here)")
     if name == "lambda1":
         summary["fraction_chaotic"] = float(np.mean(vals[np.isfinite(vals)] > 0.01)) if np.any(np.isfinite(vals)) else None
     if args.json:
@@ -173,6 +226,8 @@ def run(args) -> int:
         return 0
     print(f"scan of {args.quantity}: {summary['shape'][0]} × {summary['shape'][1]} points, "
           f"{summary['failed_points']} failed; data in {summary['result_file']}")
+    if "failed_note" in summary:
+        print(f"  failed points: {summary['failed_note']}")
     if summary["computed_points"]:
         print(f"  computed {summary['computed_points']} points in {summary['elapsed_s']:.1f} s "
               f"({summary['points_per_s']:.0f} points/s)")
