@@ -9,8 +9,10 @@ function of the state and the parameters).
 
 Two execution paths share these options:
 
-- :func:`simulate` (time series, saved or dense output) always calls
-  ``diffrax.diffeqsolve``;
+- :func:`simulate` (time series, saved or dense output) calls ``diffrax.diffeqsolve``,
+  except for fixed steps saved at evenly spaced step boundaries (the default ``ts`` when
+  the step count is a multiple of ``n_save - 1``), which run the fused kernel (the same
+  tableau; ``solution`` is then None);
 - final-state solves (:func:`integrate`: Poincaré maps, Newton, continuation, scans) use
   floodjax's *fused* Runge–Kutta kernels (:func:`fixed_step_solve`,
   :func:`adaptive_step_solve`): the same diffrax Butcher tableau with the stages unrolled
@@ -62,8 +64,8 @@ class IntegratorOptions(eqx.Module):
       less overhead per step than ``diffeqsolve`` on XLA:CPU). The adaptive fused kernel
       supports forward-mode differentiation (``jax.jacfwd``, ``jax.jvp``); for reverse
       mode (``jax.grad``) set ``fused=False`` and a reverse-mode ``adjoint``, or use fixed
-      steps (the fixed-step kernel supports both modes). ``simulate`` always uses
-      ``diffrax.diffeqsolve``. The fused adaptive steps are at most
+      steps (the fixed-step kernel supports both modes). ``simulate`` uses
+      ``diffrax.diffeqsolve`` except for fixed steps saved on step boundaries. The fused adaptive steps are at most
       (forcing period) × :data:`ADAPTIVE_H_MAX_FRACTION` (T/32), so monodromy matrices
       are right at unforced equilibria too (:func:`adaptive_step_solve`).
     - `rolled`: with `fused`, run the Runge–Kutta stages of each step in a loop instead of
@@ -593,6 +595,34 @@ def _simulate_jit(model, params, u0, t0, t1, ts, options, n_fixed_steps, dense):
     return ys, status, stats, (sol if dense else None)
 
 
+@eqx.filter_jit
+def _simulate_fused(model, params, u0, t0, t1, n_intervals: int, steps_per_save: int, tab: _Tableau, rolled: bool):
+    """Fixed steps of the fused Runge–Kutta kernel (:func:`rk_step`) from t0 to t1,
+    saving every `steps_per_save` steps (``n_intervals + 1`` states, t0 included): what
+    :func:`simulate` computes with ``diffrax.diffeqsolve`` for evenly spaced saves on
+    the step boundaries, without diffrax's per-step overhead and its host callbacks
+    (which keep a program out of the persistent compilation cache). States from the
+    first non-finite one on are NaN, with ``Status.NONFINITE``."""
+    n = n_intervals * steps_per_save
+    h = (t1 - t0) / n
+
+    def step(y, g):
+        return rk_step(model.vector_field, t0 + g * h, y, h, params, tab, rolled=rolled), None
+
+    def interval(y, i):
+        y1, _ = jax.lax.scan(step, y, i * steps_per_save + jnp.arange(steps_per_save, dtype=jnp.float64))
+        return y1, y1
+
+    _, ys = jax.lax.scan(interval, u0, jnp.arange(n_intervals, dtype=jnp.float64))
+    ys = jnp.concatenate([u0[None], ys])
+    ok = jnp.cumprod(jnp.all(jnp.isfinite(ys), axis=1).astype(jnp.int32)).astype(bool)
+    ys = jnp.where(ok[:, None], ys, jnp.nan)
+    status = jnp.where(ok[-1], Status.SUCCESS, Status.NONFINITE).astype(jnp.int32)
+    steps = jnp.asarray(n, jnp.int32)
+    stats = {"num_steps": steps, "num_accepted_steps": steps, "num_rejected_steps": jnp.asarray(0, jnp.int32)}
+    return ys, status, stats
+
+
 def simulate(
     model: AbstractFlowModel,
     params: Optional[AbstractParams] = None,
@@ -615,7 +645,12 @@ def simulate(
       state of zeros).
     - `t1` [s], or `n_periods` of the forcing (forced models), measured from `t0`.
     - `ts`: times at which to save; default `n_save` evenly spaced times in [t0, t1].
-    - `options`: :class:`IntegratorOptions` (adaptive Dopri8 by default).
+    - `options`: :class:`IntegratorOptions` (adaptive Dopri8 by default). With fixed
+      steps (``steps_per_period``), the default evenly spaced `ts` falling on step
+      boundaries (the step count a multiple of ``n_save - 1``) and ``fused`` on, the
+      fused Runge–Kutta kernel runs instead of ``diffrax.diffeqsolve`` (the same tableau
+      and step sequence: equal to round-off; no diffrax overhead per step, and the
+      program is kept by the persistent compilation cache).
     - `dense`: keep the continuous solution (``Trajectory.evaluate``).
     - `throw`: raise :class:`~floodjax.status.FloodjaxError` on failure instead of
       returning a failure status.
@@ -647,6 +682,7 @@ def simulate(
     t0f, t1f = float(t0), float(t1)
     if not (math.isfinite(t0f) and math.isfinite(t1f) and t1f > t0f):
         raise ValueError(f"need finite t0 < t1, got t0={t0f!r}, t1={t1f!r}")
+    fused_save = ts is None  # evenly spaced saves: on step boundaries with fixed steps
     if ts is None:
         if not (isinstance(n_save, int) and n_save >= 2):
             raise ValueError(f"n_save must be an integer >= 2, got {n_save!r}")
@@ -661,7 +697,16 @@ def simulate(
         omega = model.forcing_frequency(params)
         unit = 2.0 * math.pi / float(omega) if omega is not None else 1.0
         n_fixed = max(1, int(math.ceil((t1f - t0f) / unit * options.steps_per_period - 1e-9)))
-    ys, status, stats, sol = _simulate_jit(model, params, u0, t0f, t1f, ts, options, n_fixed, dense)
+    tab = None
+    fused_save = fused_save and n_fixed is not None and n_fixed % (n_save - 1) == 0
+    if fused_save and not dense and options.fused and getattr(model, "fused_kernels", True):
+        tab = explicit_tableau(options.solver)
+    if tab is not None:
+        ys, status, stats = _simulate_fused(model, params, u0, jnp.float64(t0f), jnp.float64(t1f), n_save - 1,
+                                            n_fixed // (n_save - 1), tab, options.rolled)
+        sol = None
+    else:
+        ys, status, stats, sol = _simulate_jit(model, params, u0, t0f, t1f, ts, options, n_fixed, dense)
     validity = None
     if params_are_concrete(params) and int(status) == Status.SUCCESS:
         validity = model.check_validity(ys, params)

@@ -103,6 +103,10 @@ def continue_branch(
     validate_params(system, params, (parameter,))
     u = check_state(u0, system.n_state)
     pb = make_problem(system, params, N, options, idx2=idx2, bounds={parameter: (lo, hi)}, codec=codec)
+    if options.detect and options.locate:
+        # the program that locates special points compiles in the background while the
+        # branch program compiles and runs (used at the first detection)
+        pb.prog.prefetch_ext(idx, idx2)
     t_wall = time.perf_counter()
     start = start_point(pb, idx, u, q0, parameter)
     branch = run_branch(pb, idx, parameter, start, dirs, progress=progress, t_wall=t_wall)

@@ -55,6 +55,7 @@ w, v after every point.
 
 from __future__ import annotations
 
+import concurrent.futures
 import functools
 
 import jax
@@ -67,6 +68,7 @@ from ..periodic.newton import newton_solve
 from ..poincare import iterate
 from ..status import Status
 from .extended import (
+    K_FOLD,
     K_NS,
     K_PD,
     N_TESTS,
@@ -100,6 +102,7 @@ class Programs:
         self.ext_spec = _spec_ext(self.n)
         self._branch = {}
         self._ext = {}
+        self._nf = {}
         self._second = {}
         self._bp = {}
         base = system.base_for_programs
@@ -137,13 +140,53 @@ class Programs:
         return _unpack(np.asarray(f(*args)), self.branch_spec)
 
     def ext_step(self, idx1, idx2, *args) -> dict:
-        """Run the compiled extended-system step for the parameters (idx1, idx2)."""
+        """Run the compiled extended-system step for the parameters (idx1, idx2); the
+        normal-form program (third derivatives) runs after it only for a converged PD or
+        NS point with ``want_nf`` (the last argument)."""
         key = (idx1, idx2)
-        f = self._ext.get(key)
-        if f is None:
-            T_of = self._T_of(idx1, idx2)
-            f = self._ext[key] = jax.jit(_packed(functools.partial(_ext_step, T_of, T_of, self.n), self.ext_spec))
-        return _unpack(np.asarray(f(*args)), self.ext_spec)
+        kind, pvec, N, want_nf = args[8], args[9], args[10], args[14]
+        if bool(want_nf):
+            # compile the normal-form program in the background while this one runs (a
+            # PD or NS point may follow; a fold alone never waits for it)
+            self._nf_compiled(key, wait=False)
+        out = _unpack(np.asarray(self._ext_compiled(key)(*args)), self.ext_spec)
+        Hr, Hi, A = out.pop("Hr"), out.pop("Hi"), out.pop("A")
+        if bool(want_nf) and out["status"] == Status.SUCCESS and int(kind) != K_FOLD:
+            vec = np.asarray(
+                self._nf_compiled(key)(
+                    np.int32(kind), out["z"], A, out["v"], out["w"], Hr, Hi, out["mu"], np.asarray(pvec, np.float64),
+                    np.int32(N),
+                )
+            )
+            out["nf"], out["monitors"] = vec[0], vec[1:]
+        return out
+
+    def prefetch_ext(self, idx1, idx2, *, normal_forms: bool = False) -> None:
+        """Compile the extended-system program of (idx1, idx2) (and, with `normal_forms`,
+        its normal-form program) in a background thread, while the caller goes on with
+        the branch: XLA compiles without holding Python's lock, so on two or more cores
+        the compilations overlap the branch's own (measured in
+        ``benchmarks/bench_commands.py``). Later calls wait for the compiled program."""
+        key = (idx1, idx2)
+        self._ext_compiled(key, wait=False)
+        if normal_forms:
+            self._nf_compiled(key, wait=False)
+
+    def _ext_compiled(self, key, wait: bool = True):
+        fut = self._ext.get(key)
+        if fut is None:
+            T_of = self._T_of(*key)
+            fn = jax.jit(_packed(functools.partial(_ext_step, T_of, T_of, self.n), self.ext_spec))
+            fut = self._ext[key] = _compile_async(fn, _ext_arg_specs(self.n, self.codec.size + 1))
+        return fut.result() if wait else fut
+
+    def _nf_compiled(self, key, wait: bool = True):
+        fut = self._nf.get(key)
+        if fut is None:
+            T_of = self._T_of(*key)
+            fn = jax.jit(functools.partial(_normal_form, T_of, self.n))
+            fut = self._nf[key] = _compile_async(fn, _nf_arg_specs(self.n, self.codec.size + 1))
+        return fut.result() if wait else fut
 
     def locate_branch_point(self, idx, *args) -> dict:
         """Newton on the regular extended system of a branch point (compiled on first use)."""
@@ -192,6 +235,9 @@ def _spec_ext(n):
         ("w", (n,), True),
         ("monitors", (N_MONITORS,), False),
         ("nf", (), False),
+        ("A", (n, n), False),
+        ("Hr", (n, n), False),
+        ("Hi", (n, n), False),
         ("res", (), False),
         ("it", (), False),
         ("status", (), False),
@@ -394,8 +440,9 @@ def _ext_step(
     Returns a dict: z, J ((n+2) × (n+3)), tangent, mu, v, w (right/left critical vectors,
     complex, unit), monitors (the N_MONITORS test functions of
     :func:`~floodjax.continuation.extended.codim2_parts`), nf (the normal-form
-    coefficient: fold a, flip c, Neimark–Sacker d, normalised with ⟨p, q⟩ = 1), res, it,
-    status, dq (max |Δq1|, |Δq2| of the last update).
+    coefficient: fold a; flip c and Neimark–Sacker d are NaN here, see :func:`_normal_form`),
+    A (∂T^N/∂u), Hr, Hi (B(Re v, ·), B(Im v, ·) in u), res, it, status, dq (max |Δq1|,
+    |Δq2| of the last update).
     """
     m = n + 3
     eye = jnp.eye(n)
@@ -482,11 +529,11 @@ def _ext_step(
     v = v / vnorm
     w = w / jnp.linalg.norm(w)
     H = H / vnorm
-    # third derivatives D^3 T^N[d1, d2, d3] (only when asked: PD one, NS four)
-    u_, q_ = z[:n], z[n : n + 2]
-    branch_index = jnp.where(want_nf & (cc["status"] == Status.SUCCESS), kind, 0)
-    C4 = third_derivatives(lambda uu: T_hi(jnp.concatenate([uu, q_]), pvec, N)[0], u_, v.real, v.imag, branch_index)
-    nf, monitors = codim2_parts(kind, A, theta, v, w, H[0][:, :n], H[1][:, :n], C4, branch_index != 0, mu=mu)
+    # the coefficients that need third derivatives are NaN here: the normal-form program
+    # (_normal_form) supplies them for a PD or NS point when asked (Programs.ext_step),
+    # compiled separately so that a run without such points never compiles them
+    Hr, Hi = H[0][:, :n], H[1][:, :n]
+    nf, monitors = codim2_parts(kind, A, theta, v, w, Hr, Hi, jnp.zeros((4, n)), False, mu=mu)
     return dict(
         z=z,
         J=J,
@@ -496,11 +543,68 @@ def _ext_step(
         w=w,
         monitors=monitors,
         nf=nf,
+        A=A,
+        Hr=Hr,
+        Hi=Hi,
         res=cc["res"],
         it=cc["it"],
         status=cc["status"],
         dq=cc["dq"],
     )
+
+
+def _normal_form(T_hi, n, kind, z, A, v, w, Hr, Hi, mu, pvec, N):
+    """The normal-form coefficient and the monitors of a converged PD (kind 1) or NS (2)
+    point of :func:`_ext_step` with its third derivatives D³T^N[d1, d2, d3]
+    (:func:`~floodjax.continuation.extended.third_derivatives`: three nested ``jax.jvp``);
+    returns one vector (nf, monitors...)."""
+    u_, q_ = z[:n], z[n : n + 2]
+    C4 = third_derivatives(lambda uu: T_hi(jnp.concatenate([uu, q_]), pvec, N)[0], u_, v.real, v.imag, kind)
+    nf, monitors = codim2_parts(kind, A, z[n + 2], v, w, Hr, Hi, C4, True, mu=mu)
+    return jnp.concatenate([nf[None], monitors])
+
+
+# --------------------------------------------------------------- compiling ahead of use
+def _f64(*shape):
+    return jax.ShapeDtypeStruct(shape, jnp.float64)
+
+
+def _c128(*shape):
+    return jax.ShapeDtypeStruct(shape, jnp.complex128)
+
+
+def _i32():
+    return jax.ShapeDtypeStruct((), jnp.int32)
+
+
+def _bool():
+    return jax.ShapeDtypeStruct((), jnp.bool_)
+
+
+def _ext_arg_specs(n, n_pvec):
+    """The argument types of the extended-system program (those :meth:`Problem.ext_step`
+    passes; `n_pvec`: the length of the parameter vector, :meth:`ParamCodec.to_vec`)."""
+    m = n + 3
+    return (_f64(m), _f64(m), _f64(), _f64(m), _f64(n + 2, m), _bool(), _c128(n), _c128(n), _i32(), _f64(n_pvec),
+            _i32(), _f64(), _i32(), _f64(), _bool())
+
+
+def _nf_arg_specs(n, n_pvec):
+    return (_i32(), _f64(n + 3), _f64(n, n), _c128(n), _c128(n), _f64(n, n), _f64(n, n), _c128(n), _f64(n_pvec), _i32())
+
+
+_EXECUTOR = None
+
+
+def _compile_async(fn, specs) -> concurrent.futures.Future:
+    """``fn.lower(*specs).compile()`` in floodjax's one background thread (created on first
+    use); the future's result is the compiled program, called with arguments of exactly
+    these types. Tracing holds Python's lock, XLA's compilation does not: compilations
+    started here overlap the caller's work on a machine with two or more cores."""
+    global _EXECUTOR
+    if _EXECUTOR is None:
+        _EXECUTOR = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="floodjax-compile")
+    return _EXECUTOR.submit(lambda: fn.lower(*specs).compile())
 
 
 # ------------------------------------------------------------------------ branch point

@@ -74,7 +74,12 @@ def run(args) -> int:
         from ...plotting import plot_roll_response
 
         n_per = max(3, 2 * args.period)
-        traj = simulate(model, params, orbit.state, n_periods=n_per, t0=args.t0, n_save=200 * n_per + 1, options=opts)
+        # 200 fixed Dopri8 steps per period, saved at every step: the fused kernel (one
+        # small program the compilation cache keeps), far more accurate than the figure
+        # needs (30 steps per period already give ~1e-9)
+        plot_opts = opts.replace(steps_per_period=200)
+        traj = simulate(model, params, orbit.state, n_periods=n_per, t0=args.t0, n_save=200 * n_per + 1,
+                        options=plot_opts)
         t = orbit.type()
         plot_roll_response(
             traj,

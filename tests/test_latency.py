@@ -1,0 +1,114 @@
+"""Whole-command latency (issue 13): what a command imports, traces and compiles.
+
+The figures themselves are measured by ``benchmarks/bench_commands.py`` (never by timed
+tests); these tests pin the mechanisms: the fused fixed-step path of ``simulate`` (one
+small program the persistent compilation cache keeps, equal to ``diffrax.diffeqsolve`` on
+the same steps), the normal-form program compiled only when a run needs it, and
+``floodjax orbit`` without a figure never importing matplotlib.
+"""
+
+import json
+import os
+import subprocess
+import sys
+
+import jax.numpy as jnp
+import numpy as np
+
+import floodjax as fj
+from floodjax.continuation import BifurcationKind as B
+from floodjax.continuation import ContinuationOptions, continue_branch, map_system
+from floodjax.continuation.programs import programs_for
+from floodjax.continuation.system import ParamCodec
+
+
+def test_simulate_fused_fixed_steps_equal_diffeqsolve():
+    """Fixed Dopri8 steps saved on every 2nd step boundary: the fused kernel and
+    ``diffrax.diffeqsolve`` (``fused=False``) run the same tableau on the same step
+    sequence, so they agree to round-off (1e-12 over 80 steps of states of order 0.1-1;
+    measured 2e-15); the fused path has no dense solution and reports the same step
+    counts. Off the step boundaries (or dense output) diffrax runs, as before."""
+    ship = fj.FloodedShip()
+    p = ship.default_params()
+    u0 = np.asarray(ship.rest_state(p)) + 0.1
+    o = fj.IntegratorOptions(steps_per_period=40)
+    a = fj.simulate(ship, p, u0, n_periods=2, n_save=41, options=o)
+    b = fj.simulate(ship, p, u0, n_periods=2, n_save=41, options=o.replace(fused=False))
+    assert int(a.status) == int(b.status) == fj.Status.SUCCESS
+    np.testing.assert_allclose(np.asarray(a.us), np.asarray(b.us), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(np.asarray(a.ts), np.asarray(b.ts))
+    assert a.solution is None
+    assert {k: int(v) for k, v in a.stats.items()} == {k: int(v) for k, v in b.stats.items()}
+    assert int(a.stats["num_steps"]) == 80
+    # 81 saves on 80 steps: not all on step boundaries -> diffrax (dense output kept)
+    c = fj.simulate(ship, p, u0, n_periods=2, n_save=81, options=o, dense=True)
+    assert c.solution is not None
+    np.testing.assert_allclose(np.asarray(c.us[::2]), np.asarray(b.us), rtol=0, atol=1e-12)
+
+
+def _pdmap(u, p):
+    return -(1 + p["alpha"]) * u + p["s"] * u**3 - u**5
+
+
+def test_normal_form_program_only_when_asked():
+    """x' = −(1+α)x + s x³ − x⁵ has a period doubling at α = 0 with flip coefficient
+    c = s exactly (1/6 f'''; f'' = 0). Without normal forms the third-derivative program
+    is never built (and c is not reported); with them it is built and c = s to 1e-10 (the
+    coefficient from autodiff, exact up to round-off)."""
+    system = map_system(_pdmap, n_state=1)
+    p = {"alpha": -0.5, "s": 0.75}
+    prog = programs_for(system, ParamCodec(p))
+    br = continue_branch(system, p, np.zeros(1), "alpha", bounds={"alpha": (-1, 1)},
+                         options=ContinuationOptions(normal_forms=False))
+    (I,) = br.special(B.PERIOD_DOUBLING)
+    assert I.located and abs(I.parameters["alpha"]) < 1e-8
+    assert I.normal_form is None
+    assert prog._nf == {}
+    br = continue_branch(system, p, np.zeros(1), "alpha", bounds={"alpha": (-1, 1)})
+    (I,) = br.special(B.PERIOD_DOUBLING)
+    assert abs(I.normal_form - 0.75) < 1e-10
+    assert len(prog._nf) == 1
+
+
+def test_orbit_without_a_figure_imports_no_matplotlib(tmp_path):
+    """``floodjax orbit --plot ''`` finds the period-1 solution without importing
+    matplotlib (about 0.5 s of a cached run); with a figure it is imported and the file is
+    written. Exact checks of ``sys.modules`` and of the command's JSON."""
+    code = (
+        "import sys, json; from floodjax.cli import main; rc = main(sys.argv[1:]); "
+        "print(json.dumps({'rc': rc, 'mpl': any(m.split('.')[0] == 'matplotlib' for m in sys.modules)}))"
+    )
+    env = dict(os.environ, FLOODJAX_CACHE_DIR=str(tmp_path / "cache"), MPLBACKEND="Agg")
+    common = ["orbit", "--warmup", "20", "--json"]
+    out = subprocess.run([sys.executable, "-c", code, *common, "--plot", ""], capture_output=True, text=True,
+                         timeout=300, env=env, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.strip().splitlines()
+    assert json.loads(lines[-1]) == {"rc": 0, "mpl": False}
+    assert json.loads("\n".join(lines[:-1]))["figure"] is None
+    fig = tmp_path / "orbit.png"
+    out = subprocess.run([sys.executable, "-c", code, *common, "--plot", str(fig)], capture_output=True, text=True,
+                         timeout=300, env=env, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == {"rc": 0, "mpl": True}
+    assert fig.stat().st_size > 10_000
+
+
+def test_simulate_fused_marks_a_blow_up():
+    """A state that leaves the finite numbers: the fused path reports NONFINITE and NaN
+    from there on (as ``simulate`` does through diffrax), not garbage. u' = u² from
+    u(0) = 1 blows up at t = 1; ten unit intervals of fixed steps."""
+    from floodjax.flow import _simulate_fused, explicit_tableau
+    import diffrax
+
+    class Blow:
+        def vector_field(self, t, y, args):
+            return y * y
+
+    ys, status, _ = _simulate_fused(Blow(), None, jnp.ones(1), jnp.float64(0.0), jnp.float64(10.0), 10, 50,
+                                    explicit_tableau(diffrax.Dopri8()), True)
+    ys = np.asarray(ys)
+    assert int(status) == fj.Status.NONFINITE
+    assert np.isfinite(ys[0]).all() and np.isnan(ys[-1]).all()
+    first_bad = int(np.argmax(~np.isfinite(ys[:, 0])))
+    assert np.isnan(ys[first_bad:]).all()
