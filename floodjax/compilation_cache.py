@@ -72,3 +72,170 @@ def enable_compilation_cache(path: Optional[str] = None) -> str:
     jax.config.update("jax_persistent_cache_min_compile_time_secs", MIN_COMPILE_SECS)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
     return path
+
+
+# ------------------------------------------------------------------ traced programs
+#: sub-folder of the compilation cache holding floodjax's exported (traced) programs
+EXPORT_SUBDIR = "floodjax_exported"
+_SOURCE_HASH: Optional[str] = None
+
+
+def _source_hash() -> str:
+    """SHA-256 of every floodjax source file (path and contents): any change to the
+    package invalidates every exported program."""
+    global _SOURCE_HASH
+    if _SOURCE_HASH is None:
+        import hashlib
+
+        root = os.path.dirname(os.path.abspath(__file__))
+        h = hashlib.sha256()
+        for dirpath, dirnames, filenames in os.walk(root):
+            dirnames.sort()
+            for name in sorted(filenames):
+                if name.endswith(".py"):
+                    path = os.path.join(dirpath, name)
+                    h.update(os.path.relpath(path, root).encode())
+                    with open(path, "rb") as f:
+                        h.update(f.read())
+        _SOURCE_HASH = h.hexdigest()
+    return _SOURCE_HASH
+
+
+def stable_key(obj) -> Optional[str]:
+    """A text that identifies `obj` (a pytree: tuples, floodjax models, options,
+    parameter structures) across processes, or None when it holds anything whose
+    identity a text cannot capture (functions, objects printed by address, classes
+    defined outside floodjax). Array leaves enter by their bytes."""
+    import jax
+    import numpy as np
+
+    leaves, treedef = jax.tree_util.tree_flatten(obj)
+    parts = [str(treedef)]
+    for leaf in leaves:
+        if isinstance(leaf, (bool, int, float, str, type(None))):
+            parts.append(repr(leaf))
+        elif isinstance(leaf, (np.ndarray, np.generic, jax.Array)):
+            a = np.asarray(leaf)
+            parts.append(f"{a.dtype}{a.shape}:{a.tobytes().hex()}")
+        else:
+            return None
+    text = "|".join(parts)
+    if " at 0x" in text or "<locals>" in text or "<lambda>" in text:
+        return None
+    for cls in _classes_in(obj):
+        if not (cls.__module__ == "builtins" or cls.__module__.split(".")[0] in ("floodjax", "diffrax", "jax", "numpy")):
+            return None
+    return text
+
+
+def _classes_in(obj):
+    """The classes of the nodes of a pytree (tuples, lists, dicts, floodjax modules)."""
+    import jax
+
+    out = set()
+    nodes = [obj]
+    while nodes:
+        x = nodes.pop()
+        out.add(type(x))
+        children = jax.tree_util.tree_flatten(x, is_leaf=lambda y: y is not x)[0]
+        if not (len(children) == 1 and children[0] is x):
+            nodes.extend(children)
+    return out
+
+
+def exported_program_path(key: str) -> Optional[str]:
+    """Where the exported program of `key` lives: in the persistent compilation cache
+    directory JAX is using (None when the cache is off)."""
+    import hashlib
+
+    import jax
+
+    base = jax.config.jax_compilation_cache_dir
+    if not base:
+        return None
+    jl = getattr(jax, "__version__", "")
+    try:
+        import jaxlib
+
+        jl += "/" + jaxlib.__version__
+    except ImportError:  # pragma: no cover
+        pass
+    material = "\n".join([key, _source_hash(), jl, str(jax.config.jax_enable_x64), jax.default_backend()])
+    return os.path.join(base, EXPORT_SUBDIR, hashlib.sha256(material.encode()).hexdigest() + ".jaxexport")
+
+
+def compile_program(fn, specs, key: Optional[str] = None):
+    """``fn.lower(*specs).compile()`` for a jitted `fn`, skipping Python tracing when
+    it can: with the persistent compilation cache on (:func:`enable_compilation_cache`)
+    and a `key` that identifies the program across processes (:func:`stable_key` of what
+    `fn` closes over, plus the program's name), the traced program is kept as a
+    ``jax.export`` serialization beside XLA's cache and later processes deserialize it
+    instead of tracing and lowering (about half of a cached run's cost per program).
+    Any change to floodjax's sources, JAX, x64 mode or backend gives a new file; an
+    unreadable file is ignored and rewritten.
+
+    **Returns** the compiled program (``jax.stages.Compiled``), called with arguments of
+    exactly the types of `specs`.
+    """
+    import jax
+
+    path = exported_program_path(key) if key is not None else None
+    if path is None:
+        return fn.lower(*specs).compile()
+    from jax import export
+
+    if os.path.exists(path):
+        try:
+            with open(path, "rb") as f:
+                exp = export.deserialize(bytearray(f.read()))
+            return jax.jit(exp.call).lower(*specs).compile()
+        except Exception:  # a torn or foreign file: trace again and rewrite it
+            pass
+    exp = export.export(fn)(*specs)
+    from .io import atomic_write_bytes
+
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        atomic_write_bytes(path, bytes(exp.serialize()))
+    except OSError:  # a read-only cache: still compile
+        pass
+    return jax.jit(exp.call).lower(*specs).compile()
+
+
+def persistent_filter_jit(fun, name: str):
+    """``equinox.filter_jit(fun)`` whose traced programs persist across processes
+    (:func:`compile_program`) when the persistent cache is on and the static part of the
+    arguments (everything that is not an array: models, options, recipes) has a
+    :func:`stable_key`; otherwise, or when called under a trace, exactly
+    ``equinox.filter_jit(fun)``. `fun` must return arrays only. `name` names the
+    program in its key (unique per function)."""
+    import equinox as eqx
+    import jax
+
+    jitted = eqx.filter_jit(fun)
+    compiled: dict = {}
+
+    def call(*args):
+        if not jax.config.jax_compilation_cache_dir:
+            return jitted(*args)
+        dyn, static = eqx.partition(args, eqx.is_array)
+        leaves, treedef = jax.tree_util.tree_flatten(dyn)
+        if any(isinstance(x, jax.core.Tracer) for x in leaves):
+            return jitted(*args)
+        skey = stable_key(static)
+        if skey is None:
+            return jitted(*args)
+        specs = tuple(jax.ShapeDtypeStruct(x.shape, x.dtype, weak_type=bool(getattr(x, "weak_type", False))) for x in leaves)
+        k = (skey, str(treedef), tuple((s.shape, str(s.dtype), s.weak_type) for s in specs))
+        c = compiled.get(k)
+        if c is None:
+
+            def flat(*xs):
+                return fun(*eqx.combine(jax.tree_util.tree_unflatten(treedef, xs), static))
+
+            c = compiled[k] = compile_program(jax.jit(flat), specs, f"{name}|{k}")
+        return c(*leaves)
+
+    call.__wrapped__ = fun
+    call.__doc__ = fun.__doc__
+    return call

@@ -112,3 +112,57 @@ def test_simulate_fused_marks_a_blow_up():
     assert np.isfinite(ys[0]).all() and np.isnan(ys[-1]).all()
     first_bad = int(np.argmax(~np.isfinite(ys[:, 0])))
     assert np.isnan(ys[first_bad:]).all()
+
+
+def test_stable_key_identifies_models_and_refuses_functions():
+    """The text that names a continuation map across processes: equal for equal models
+    and options, different when an option differs, None for a user's function (its
+    identity is not a text; such programs are traced every run)."""
+    from floodjax.compilation_cache import stable_key
+
+    ship = fj.FloodedShip()
+    k30 = stable_key(map_system(ship, options=fj.IntegratorOptions(steps_per_period=30)).key)
+    assert k30 is not None
+    assert k30 == stable_key(map_system(fj.FloodedShip(), options=fj.IntegratorOptions(steps_per_period=30)).key)
+    assert k30 != stable_key(map_system(ship, options=fj.IntegratorOptions(steps_per_period=40)).key)
+    assert stable_key(map_system(_pdmap, n_state=1).key) is None
+    assert stable_key(map_system(lambda u, p: u, n_state=1).key) is None
+
+
+def test_exported_programs_are_reused_and_a_torn_file_is_rewritten(tmp_path):
+    """compile_program keeps a traced program beside XLA's cache and a later call
+    deserializes it (no tracing: the function's Python body does not run again); the
+    results are exact (the same program). A torn file is ignored and rewritten; with the
+    cache off nothing is written. Run in a fresh process (JAX's cache directory is
+    process-wide)."""
+    code = f"""
+import os, glob, json
+import jax, jax.numpy as jnp, numpy as np
+import floodjax
+from floodjax.compilation_cache import compile_program, enable_compilation_cache
+runs = []
+def make():  # a new function each time (JAX caches traces per function)
+    def body(x, y):
+        runs.append(1)
+        return jnp.sin(x) * y + jnp.linalg.det(jnp.outer(x, x) + jnp.eye(3))
+    return jax.jit(body)
+spec = (jax.ShapeDtypeStruct((3,), jnp.float64), jax.ShapeDtypeStruct((), jnp.float64))
+x, y = np.array([0.1, 0.2, 0.3]), np.float64(2.0)
+c0 = compile_program(make(), spec, "test.body")  # cache off: plain compile
+assert runs == [1]
+enable_compilation_cache({str(tmp_path / "c")!r})
+c1 = compile_program(make(), spec, "test.body")
+files = glob.glob({str(tmp_path / "c" / "floodjax_exported" / "*")!r})
+c2 = compile_program(make(), spec, "test.body")
+n_after_reuse = len(runs)
+open(files[0], "wb").write(b"torn")
+c3 = compile_program(make(), spec, "test.body")
+ok = open(files[0], "rb").read() != b"torn"
+print(json.dumps(dict(files=len(files), runs=n_after_reuse, rewritten=ok, total=len(runs),
+                      same=[float(np.max(np.abs(np.asarray(c(x, y)) - np.asarray(c0(x, y))))) for c in (c1, c2, c3)])))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    assert r["files"] == 1 and r["runs"] == 2 and r["rewritten"] and r["total"] == 3
+    assert r["same"] == [0.0, 0.0, 0.0]

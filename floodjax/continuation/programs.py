@@ -63,6 +63,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
+from ..compilation_cache import compile_program, stable_key
 from ..periodic.floquet import floquet_multipliers
 from ..periodic.newton import newton_solve
 from ..poincare import iterate
@@ -105,6 +106,8 @@ class Programs:
         self._nf = {}
         self._second = {}
         self._bp = {}
+        sk = stable_key(system.key)
+        self._system_text = None if sk is None else f"{sk}|{codec.names}|{codec.treedef}"
         base = system.base_for_programs
         unflatten = codec.unflatten
         self.iterate = jax.jit(lambda u, pvec, N: iterate(base, u, unflatten(pvec), N))
@@ -136,8 +139,17 @@ class Programs:
         f = self._branch.get(idx)
         if f is None:
             T_of = self._T_of(idx)
-            f = self._branch[idx] = jax.jit(_packed(functools.partial(_branch_step, T_of, self.n), self.branch_spec))
+            fn = jax.jit(_packed(functools.partial(_branch_step, T_of, self.n), self.branch_spec))
+            f = self._branch[idx] = compile_program(fn, _branch_arg_specs(self.n, self.codec.size + 1),
+                                                    self._persist_key("branch", idx))
         return _unpack(np.asarray(f(*args)), self.branch_spec)
+
+    def _persist_key(self, name, *idx):
+        """The key of a program across processes (:func:`floodjax.compilation_cache.compile_program`),
+        or None when the map is not identified by a text (a user's function)."""
+        if self._system_text is None:
+            return None
+        return f"continuation.{name}{idx}|{self._system_text}"
 
     def ext_step(self, idx1, idx2, *args) -> dict:
         """Run the compiled extended-system step for the parameters (idx1, idx2); the
@@ -177,7 +189,8 @@ class Programs:
         if fut is None:
             T_of = self._T_of(*key)
             fn = jax.jit(_packed(functools.partial(_ext_step, T_of, T_of, self.n), self.ext_spec))
-            fut = self._ext[key] = _compile_async(fn, _ext_arg_specs(self.n, self.codec.size + 1))
+            fut = self._ext[key] = _compile_async(fn, _ext_arg_specs(self.n, self.codec.size + 1),
+                                                  self._persist_key("ext", *key))
         return fut.result() if wait else fut
 
     def _nf_compiled(self, key, wait: bool = True):
@@ -185,7 +198,8 @@ class Programs:
         if fut is None:
             T_of = self._T_of(*key)
             fn = jax.jit(functools.partial(_normal_form, T_of, self.n))
-            fut = self._nf[key] = _compile_async(fn, _nf_arg_specs(self.n, self.codec.size + 1))
+            fut = self._nf[key] = _compile_async(fn, _nf_arg_specs(self.n, self.codec.size + 1),
+                                                 self._persist_key("normal_form", *key))
         return fut.result() if wait else fut
 
     def locate_branch_point(self, idx, *args) -> dict:
@@ -596,15 +610,22 @@ def _nf_arg_specs(n, n_pvec):
 _EXECUTOR = None
 
 
-def _compile_async(fn, specs) -> concurrent.futures.Future:
-    """``fn.lower(*specs).compile()`` in floodjax's one background thread (created on first
+def _branch_arg_specs(n, n_pvec):
+    """The argument types of the branch program (those :meth:`Problem.branch_step` passes)."""
+    return (_f64(n + 1), _f64(n + 1), _f64(), _f64(n + 1), _f64(n, n + 1), _bool(), _f64(n_pvec), _i32(), _f64(),
+            _i32(), _f64())
+
+
+def _compile_async(fn, specs, key=None) -> concurrent.futures.Future:
+    """:func:`~floodjax.compilation_cache.compile_program` of `fn` (``fn.lower(*specs).compile()``,
+    or the exported program of `key`) in floodjax's one background thread (created on first
     use); the future's result is the compiled program, called with arguments of exactly
     these types. Tracing holds Python's lock, XLA's compilation does not: compilations
     started here overlap the caller's work on a machine with two or more cores."""
     global _EXECUTOR
     if _EXECUTOR is None:
         _EXECUTOR = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="floodjax-compile")
-    return _EXECUTOR.submit(lambda: fn.lower(*specs).compile())
+    return _EXECUTOR.submit(compile_program, fn, specs, key)
 
 
 # ------------------------------------------------------------------------ branch point

@@ -25,6 +25,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..compilation_cache import persistent_filter_jit
 from ..flow import DEFAULT_OPTIONS, IntegratorOptions, check_time
 from ..models.base import AbstractFlowModel
 from ..poincare import MapFn, _check_n, _with_status, iterate, make_map, map_and_jacobian, resolve_period, validate_once
@@ -252,14 +253,17 @@ def newton_fixed_point(
     return FixedPoint(sol.y, Tu, J, sol.residual, sol.iterations, sol.status)
 
 
-@eqx.filter_jit
-def _solve_jit(T_builder, params, u_guess, tol, max_iter, max_step):
+def _solve(T_builder, params, u_guess, tol, max_iter, max_step):
     T = T_builder()
     u, Tu, J, res, it, status = newton_fixed_point(T, params, u_guess, tol=tol, max_iter=max_iter, max_step=max_step)
     finite = jnp.all(jnp.isfinite(J))
     mu = floquet_multipliers(jnp.where(finite, J, 0.0))
     mu = jnp.where(finite, mu, jnp.nan + 0j)
     return u, J, mu, res, it, status
+
+
+# traced once per machine for floodjax models (compilation_cache.persistent_filter_jit)
+_solve_jit = persistent_filter_jit(_solve, "periodic.newton.solve")
 
 
 class _MapBuilder(eqx.Module):
@@ -294,9 +298,11 @@ def _orbit_points(builder_one, params, u, N):
 _orbit_points_jit = eqx.filter_jit(_orbit_points)
 
 
-@eqx.filter_jit
-def _warmup_jit(builder, params, u):
+def _warmup(builder, params, u):
     return builder()(u, params)
+
+
+_warmup_jit = persistent_filter_jit(_warmup, "periodic.newton.warmup")
 
 
 def _newton_arrays(tol, max_iter, max_step):
