@@ -157,9 +157,9 @@ class Programs:
         NS point with ``want_nf`` (the last argument)."""
         key = (idx1, idx2)
         kind, pvec, N, want_nf = args[8], args[9], args[10], args[14]
-        if bool(want_nf):
-            # compile the normal-form program in the background while this one runs (a
-            # PD or NS point may follow; a fold alone never waits for it)
+        if bool(want_nf) and int(kind) != K_FOLD:
+            # a PD or NS point with normal forms: compile their program in the background
+            # while the extended system runs (a run without such points never builds it)
             self._nf_compiled(key, wait=False)
         out = _unpack(np.asarray(self._ext_compiled(key)(*args)), self.ext_spec)
         Hr, Hi, A = out.pop("Hr"), out.pop("Hi"), out.pop("A")
