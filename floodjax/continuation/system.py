@@ -50,6 +50,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..compilation_cache import persistent_filter_jit, stable_key
 from ..flow import IntegratorOptions, explicit_tableau, fixed_step_solve, integrate
 from ..models.base import AbstractFlowModel, AbstractMapModel, AbstractParams
 from ..poincare import _with_status, iterate, make_map, resolve_period
@@ -317,6 +318,13 @@ def iterate_map(system, params, u0, period: Optional[int] = None, *, n_iterates:
     u = jnp.asarray(u0, jnp.float64)
     if N == 0:
         return np.asarray(u), Status.SUCCESS
+    text = stable_key(system.key)
+    if text is not None and all(isinstance(x, (np.ndarray, jax.Array)) for x in jax.tree_util.tree_leaves(params)):
+        # a floodjax model with array parameters: the traced program persists across
+        # processes (compilation_cache.persistent_filter_jit)
+        _ITERATE_SYSTEMS.setdefault(text, system)
+        v, st = _iterate_persistent(u, params, jnp.asarray(N, jnp.int32), text)
+        return np.asarray(v), Status(int(st))
     key = ("iterate", system.key)
     f = _ITERATE.get(key)
     if f is None:
@@ -326,6 +334,15 @@ def iterate_map(system, params, u0, period: Optional[int] = None, *, n_iterates:
 
 
 _ITERATE: dict = {}
+#: maps by their stable key (the static argument of the persistent iterate program)
+_ITERATE_SYSTEMS: dict = {}
+
+
+def _iterate_keyed(u, params, n, system_text):
+    return iterate(_ITERATE_SYSTEMS[system_text].base_for_programs, u, params, n)
+
+
+_iterate_persistent = persistent_filter_jit(_iterate_keyed, "continuation.iterate_map")
 
 
 class ParamCodec:
