@@ -1,0 +1,168 @@
+"""Whole-command latency (issue 13): what a command imports, traces and compiles.
+
+The figures themselves are measured by ``benchmarks/bench_commands.py`` (never by timed
+tests); these tests pin the mechanisms: the fused fixed-step path of ``simulate`` (one
+small program the persistent compilation cache keeps, equal to ``diffrax.diffeqsolve`` on
+the same steps), the normal-form program compiled only when a run needs it, and
+``floodjax orbit`` without a figure never importing matplotlib.
+"""
+
+import json
+import os
+import subprocess
+import sys
+
+import jax.numpy as jnp
+import numpy as np
+
+import floodjax as fj
+from floodjax.continuation import BifurcationKind as B
+from floodjax.continuation import ContinuationOptions, continue_branch, map_system
+from floodjax.continuation.programs import programs_for
+from floodjax.continuation.system import ParamCodec
+
+
+def test_simulate_fused_fixed_steps_equal_diffeqsolve():
+    """Fixed Dopri8 steps saved on every 2nd step boundary: the fused kernel and
+    ``diffrax.diffeqsolve`` (``fused=False``) run the same tableau on the same step
+    sequence, so they agree to round-off (1e-12 over 80 steps of states of order 0.1-1;
+    measured 2e-15); the fused path has no dense solution and reports the same step
+    counts. Off the step boundaries (or dense output) diffrax runs, as before."""
+    ship = fj.FloodedShip()
+    p = ship.default_params()
+    u0 = np.asarray(ship.rest_state(p)) + 0.1
+    o = fj.IntegratorOptions(steps_per_period=40)
+    a = fj.simulate(ship, p, u0, n_periods=2, n_save=41, options=o)
+    b = fj.simulate(ship, p, u0, n_periods=2, n_save=41, options=o.replace(fused=False))
+    assert int(a.status) == int(b.status) == fj.Status.SUCCESS
+    np.testing.assert_allclose(np.asarray(a.us), np.asarray(b.us), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(np.asarray(a.ts), np.asarray(b.ts))
+    assert a.solution is None
+    assert {k: int(v) for k, v in a.stats.items()} == {k: int(v) for k, v in b.stats.items()}
+    assert int(a.stats["num_steps"]) == 80
+    # 81 saves on 80 steps: not all on step boundaries -> diffrax (dense output kept)
+    c = fj.simulate(ship, p, u0, n_periods=2, n_save=81, options=o, dense=True)
+    assert c.solution is not None
+    np.testing.assert_allclose(np.asarray(c.us[::2]), np.asarray(b.us), rtol=0, atol=1e-12)
+
+
+def _pdmap(u, p):
+    return -(1 + p["alpha"]) * u + p["s"] * u**3 - u**5
+
+
+def test_normal_form_program_only_when_asked():
+    """x' = −(1+α)x + s x³ − x⁵ has a period doubling at α = 0 with flip coefficient
+    c = s exactly (1/6 f'''; f'' = 0). Without normal forms the third-derivative program
+    is never built (and c is not reported); with them it is built and c = s to 1e-10 (the
+    coefficient from autodiff, exact up to round-off)."""
+    system = map_system(_pdmap, n_state=1)
+    p = {"alpha": -0.5, "s": 0.75}
+    prog = programs_for(system, ParamCodec(p))
+    br = continue_branch(system, p, np.zeros(1), "alpha", bounds={"alpha": (-1, 1)},
+                         options=ContinuationOptions(normal_forms=False))
+    (I,) = br.special(B.PERIOD_DOUBLING)
+    assert I.located and abs(I.parameters["alpha"]) < 1e-8
+    assert I.normal_form is None
+    assert prog._nf == {}
+    br = continue_branch(system, p, np.zeros(1), "alpha", bounds={"alpha": (-1, 1)})
+    (I,) = br.special(B.PERIOD_DOUBLING)
+    assert abs(I.normal_form - 0.75) < 1e-10
+    assert len(prog._nf) == 1
+
+
+def test_orbit_without_a_figure_imports_no_matplotlib(tmp_path):
+    """``floodjax orbit --plot ''`` finds the period-1 solution without importing
+    matplotlib (about 0.5 s of a cached run); with a figure it is imported and the file is
+    written. Exact checks of ``sys.modules`` and of the command's JSON."""
+    code = (
+        "import sys, json; from floodjax.cli import main; rc = main(sys.argv[1:]); "
+        "print(json.dumps({'rc': rc, 'mpl': any(m.split('.')[0] == 'matplotlib' for m in sys.modules)}))"
+    )
+    env = dict(os.environ, FLOODJAX_CACHE_DIR=str(tmp_path / "cache"), MPLBACKEND="Agg")
+    common = ["orbit", "--warmup", "20", "--json"]
+    out = subprocess.run([sys.executable, "-c", code, *common, "--plot", ""], capture_output=True, text=True,
+                         timeout=300, env=env, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.strip().splitlines()
+    assert json.loads(lines[-1]) == {"rc": 0, "mpl": False}
+    assert json.loads("\n".join(lines[:-1]))["figure"] is None
+    fig = tmp_path / "orbit.png"
+    out = subprocess.run([sys.executable, "-c", code, *common, "--plot", str(fig)], capture_output=True, text=True,
+                         timeout=300, env=env, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == {"rc": 0, "mpl": True}
+    assert fig.stat().st_size > 10_000
+
+
+def test_simulate_fused_marks_a_blow_up():
+    """A state that leaves the finite numbers: the fused path reports NONFINITE and NaN
+    from there on (as ``simulate`` does through diffrax), not garbage. u' = u² from
+    u(0) = 1 blows up at t = 1; ten unit intervals of fixed steps."""
+    from floodjax.flow import _simulate_fused, explicit_tableau
+    import diffrax
+
+    class Blow:
+        def vector_field(self, t, y, args):
+            return y * y
+
+    ys, status, _ = _simulate_fused(Blow(), None, jnp.ones(1), jnp.float64(0.0), jnp.float64(10.0), 10, 50,
+                                    explicit_tableau(diffrax.Dopri8()), True)
+    ys = np.asarray(ys)
+    assert int(status) == fj.Status.NONFINITE
+    assert np.isfinite(ys[0]).all() and np.isnan(ys[-1]).all()
+    first_bad = int(np.argmax(~np.isfinite(ys[:, 0])))
+    assert np.isnan(ys[first_bad:]).all()
+
+
+def test_stable_key_identifies_models_and_refuses_functions():
+    """The text that names a continuation map across processes: equal for equal models
+    and options, different when an option differs, None for a user's function (its
+    identity is not a text; such programs are traced every run)."""
+    from floodjax.compilation_cache import stable_key
+
+    ship = fj.FloodedShip()
+    k30 = stable_key(map_system(ship, options=fj.IntegratorOptions(steps_per_period=30)).key)
+    assert k30 is not None
+    assert k30 == stable_key(map_system(fj.FloodedShip(), options=fj.IntegratorOptions(steps_per_period=30)).key)
+    assert k30 != stable_key(map_system(ship, options=fj.IntegratorOptions(steps_per_period=40)).key)
+    assert stable_key(map_system(_pdmap, n_state=1).key) is None
+    assert stable_key(map_system(lambda u, p: u, n_state=1).key) is None
+
+
+def test_exported_programs_are_reused_and_a_torn_file_is_rewritten(tmp_path):
+    """compile_program keeps a traced program beside XLA's cache and a later call
+    deserializes it (no tracing: the function's Python body does not run again); the
+    results are exact (the same program). A torn file is ignored and rewritten; with the
+    cache off nothing is written. Run in a fresh process (JAX's cache directory is
+    process-wide)."""
+    code = f"""
+import os, glob, json
+import jax, jax.numpy as jnp, numpy as np
+import floodjax
+from floodjax.compilation_cache import compile_program, enable_compilation_cache
+runs = []
+def make():  # a new function each time (JAX caches traces per function)
+    def body(x, y):
+        runs.append(1)
+        return jnp.sin(x) * y + jnp.linalg.det(jnp.outer(x, x) + jnp.eye(3))
+    return jax.jit(body)
+spec = (jax.ShapeDtypeStruct((3,), jnp.float64), jax.ShapeDtypeStruct((), jnp.float64))
+x, y = np.array([0.1, 0.2, 0.3]), np.float64(2.0)
+c0 = compile_program(make(), spec, "test.body")  # cache off: plain compile
+assert runs == [1]
+enable_compilation_cache({str(tmp_path / "c")!r})
+c1 = compile_program(make(), spec, "test.body")
+files = glob.glob({str(tmp_path / "c" / "floodjax_exported" / "*")!r})
+c2 = compile_program(make(), spec, "test.body")
+n_after_reuse = len(runs)
+open(files[0], "wb").write(b"torn")
+c3 = compile_program(make(), spec, "test.body")
+ok = open(files[0], "rb").read() != b"torn"
+print(json.dumps(dict(files=len(files), runs=n_after_reuse, rewritten=ok, total=len(runs),
+                      same=[float(np.max(np.abs(np.asarray(c(x, y)) - np.asarray(c0(x, y))))) for c in (c1, c2, c3)])))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    assert r["files"] == 1 and r["runs"] == 2 and r["rewritten"] and r["total"] == 3
+    assert r["same"] == [0.0, 0.0, 0.0]
