@@ -21,6 +21,7 @@ itself (call :func:`enable_compilation_cache` from scripts and notebooks).
 
 from __future__ import annotations
 
+import functools
 import os
 from typing import Optional
 
@@ -143,6 +144,22 @@ def _classes_in(obj):
     return out
 
 
+@functools.lru_cache(maxsize=1)
+def _library_versions() -> str:
+    """The versions of the libraries whose code ends up inside floodjax's traced programs
+    (JAX and jaxlib lower them; equinox, diffrax, optimistix and lineax build parts of
+    them): an upgrade of any of them gives new exported files."""
+    from importlib import metadata
+
+    out = []
+    for dist in ("jax", "jaxlib", "equinox", "diffrax", "optimistix", "lineax"):
+        try:
+            out.append(f"{dist}={metadata.version(dist)}")
+        except metadata.PackageNotFoundError:
+            out.append(f"{dist}=absent")
+    return ";".join(out)
+
+
 def exported_program_path(key: str) -> Optional[str]:
     """Where the exported program of `key` lives: in the persistent compilation cache
     directory JAX is using (None when the cache is off)."""
@@ -153,14 +170,7 @@ def exported_program_path(key: str) -> Optional[str]:
     base = jax.config.jax_compilation_cache_dir
     if not base:
         return None
-    jl = getattr(jax, "__version__", "")
-    try:
-        import jaxlib
-
-        jl += "/" + jaxlib.__version__
-    except ImportError:  # pragma: no cover
-        pass
-    material = "\n".join([key, _source_hash(), jl, str(jax.config.jax_enable_x64), jax.default_backend()])
+    material = "\n".join([key, _source_hash(), _library_versions(), str(jax.config.jax_enable_x64), jax.default_backend()])
     return os.path.join(base, EXPORT_SUBDIR, hashlib.sha256(material.encode()).hexdigest() + ".jaxexport")
 
 
@@ -171,7 +181,8 @@ def compile_program(fn, specs, key: Optional[str] = None):
     `fn` closes over, plus the program's name), the traced program is kept as a
     ``jax.export`` serialization beside XLA's cache and later processes deserialize it
     instead of tracing and lowering (about half of a cached run's cost per program).
-    Any change to floodjax's sources, JAX, x64 mode or backend gives a new file; an
+    Any change to floodjax's sources, to the versions of JAX, jaxlib, equinox, diffrax,
+    optimistix or lineax, to x64 mode or to the backend gives a new file; an
     unreadable file is ignored and rewritten.
 
     **Returns** the compiled program (``jax.stages.Compiled``), called with arguments of
