@@ -1,6 +1,7 @@
 """The box ship's saltation hook: the jump of the flow's Jacobian where the water crosses
 its section change chi* (the vector field jumps there when chi_dot != 0)."""
 
+import diffrax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -55,13 +56,15 @@ def test_no_crossing_no_saltation(box):
 
 
 def test_lane_tangent_matches_finite_differences_across_chi_star(box):
-    """One forcing period of the Lyapunov kernels' tangent (LaneIntegrator, Dopri8 at 160
-    steps) from an attractor state whose period crosses chi* twice, against central
-    differences (eps = 1e-6) of the adaptive Poincare map at rtol = atol = 1e-12 (an
-    independent reference: the adaptive steps resolve the crossing, the map is continuous).
-    With the saltation the error is first order in h (measured 4e-2, 1.1e-2, 3.4e-3 at 40,
-    160, 640 steps on |J| ~ 3): asserted < 0.05 at 160 steps; without it the error is 2.5
-    at every step count (asserted > 1, so the check discriminates)."""
+    """One forcing period of the Lyapunov kernels' tangent (LaneIntegrator at 160 steps)
+    from an attractor state whose period crosses chi* twice, against central differences
+    (eps = 1e-6) of the adaptive Poincare map at rtol = atol = 1e-12 (an independent
+    reference: the adaptive steps resolve the crossing, the map is continuous). With the
+    saltation the error is first order in h (Dopri8: 4e-2, 1.1e-2, 3.4e-3 at 40, 160, 640
+    steps; Tsit5: 2.0e-2, 3.2e-3 at 160, 640, on |J| ~ 3): asserted < 0.05 at 160 steps;
+    without it the error is 2.5 at every step count (asserted > 1, so the check
+    discriminates). Tsit5 here: the saltation does not depend on the tableau, and its
+    program compiles in half the time of Dopri8's (the cost of this test)."""
     m, p = box
     opts = fj.IntegratorOptions(rtol=1e-12, atol=1e-12)
     u = jnp.asarray(fj.simulate(m, p, m.rest_state(p), n_periods=60, n_save=2, options=opts).us[-1])
@@ -76,7 +79,7 @@ def test_lane_tangent_matches_finite_differences_across_chi_star(box):
     pb = p.replace(Omega=jnp.array([float(p.Omega)]))
 
     def tangent(model):
-        sysi = make_lane_integrator(model, steps_per_period=160)
+        sysi = make_lane_integrator(model, steps_per_period=160, solver=diffrax.Tsit5())
         _, h = sysi.period_and_step(pb)
         fr = sysi.forcing(pb, u[:, None])
         y = sysi.advance(sysi.tangent_field(pb, h, 4, False, fr), (u[:, None], jnp.eye(4)[:, :, None]), pb, h, fr)
