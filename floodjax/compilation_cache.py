@@ -78,6 +78,10 @@ def enable_compilation_cache(path: Optional[str] = None) -> str:
 # ------------------------------------------------------------------ traced programs
 #: sub-folder of the compilation cache holding floodjax's exported (traced) programs
 EXPORT_SUBDIR = "floodjax_exported"
+#: set when jax.export's serializer cannot be imported (it needs the ``flatbuffers``
+#: package, a floodjax dependency): programs are then traced in every process, as without
+#: the cache
+_EXPORT_UNAVAILABLE = False
 _SOURCE_HASH: Optional[str] = None
 
 
@@ -183,14 +187,17 @@ def compile_program(fn, specs, key: Optional[str] = None):
     instead of tracing and lowering (about half of a cached run's cost per program).
     Any change to floodjax's sources, to the versions of JAX, jaxlib, equinox, diffrax,
     optimistix or lineax, to x64 mode or to the backend gives a new file; an
-    unreadable file is ignored and rewritten.
+    unreadable file is ignored and rewritten. Where the export cannot be made (the
+    serializer's ``flatbuffers`` package missing, a program jax.export cannot express) the
+    program is compiled as without a key: the export only saves time, never changes results.
 
     **Returns** the compiled program (``jax.stages.Compiled``), called with arguments of
     exactly the types of `specs`.
     """
     import jax
 
-    path = exported_program_path(key) if key is not None else None
+    global _EXPORT_UNAVAILABLE
+    path = exported_program_path(key) if key is not None and not _EXPORT_UNAVAILABLE else None
     if path is None:
         return fn.lower(*specs).compile()
     from jax import export
@@ -200,14 +207,24 @@ def compile_program(fn, specs, key: Optional[str] = None):
             with open(path, "rb") as f:
                 exp = export.deserialize(bytearray(f.read()))
             return jax.jit(exp.call).lower(*specs).compile()
+        except ImportError:  # serialization support missing (flatbuffers): plain programs
+            _EXPORT_UNAVAILABLE = True
+            return fn.lower(*specs).compile()
         except Exception:  # a torn or foreign file: trace again and rewrite it
             pass
-    exp = export.export(fn)(*specs)
+    try:
+        exp = export.export(fn)(*specs)
+        data = bytes(exp.serialize())
+    except ImportError:  # jax.export's serializer needs flatbuffers: keep to plain programs
+        _EXPORT_UNAVAILABLE = True
+        return fn.lower(*specs).compile()
+    except Exception:  # a program jax.export cannot express (e.g. host callbacks)
+        return fn.lower(*specs).compile()
     from .io import atomic_write_bytes
 
     try:
         os.makedirs(os.path.dirname(path), exist_ok=True)
-        atomic_write_bytes(path, bytes(exp.serialize()))
+        atomic_write_bytes(path, data)
     except OSError:  # a read-only cache: still compile
         pass
     return jax.jit(exp.call).lower(*specs).compile()

@@ -166,3 +166,33 @@ print(json.dumps(dict(files=len(files), runs=n_after_reuse, rewritten=ok, total=
     r = json.loads(out.stdout.strip().splitlines()[-1])
     assert r["files"] == 1 and r["runs"] == 2 and r["rewritten"] and r["total"] == 3
     assert r["same"] == [0.0, 0.0, 0.0]
+
+
+def test_exported_programs_fall_back_without_the_serializer(tmp_path):
+    """Without jax.export's serializer (its ``flatbuffers`` package missing: a fresh
+    environment without floodjax's declared dependency, found by a fresh-clone CI run) or
+    for a program jax.export cannot express, compile_program compiles the program as
+    without a key: same result (exact: the same jitted function), nothing written, and the
+    process stops trying after the first ImportError. Fresh process (the cache directory
+    is process-wide)."""
+    code = f"""
+import glob, json
+import jax, jax.numpy as jnp, numpy as np
+import floodjax.compilation_cache as cc
+from jax._src.export import _export
+def no_serializer(self, *a, **k):
+    raise ImportError("Please install 'flatbuffers' in order to use Exported serialization")
+_export.Exported.serialize = no_serializer
+cc.enable_compilation_cache({str(tmp_path / "c")!r})
+f = jax.jit(lambda x: jnp.sin(x) * 2.0)
+spec = (jax.ShapeDtypeStruct((3,), jnp.float64),)
+c = cc.compile_program(f, spec, "test.fallback")
+x = np.array([0.1, 0.2, 0.3])
+print(json.dumps(dict(err=float(np.max(np.abs(np.asarray(c(x)) - np.asarray(f(x))))),
+                      off=cc._EXPORT_UNAVAILABLE,
+                      files=len(glob.glob({str(tmp_path / "c" / "floodjax_exported" / "*")!r})))))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    assert r == {"err": 0.0, "off": True, "files": 0}
