@@ -465,7 +465,7 @@ def integrate(
     ``diffrax.diffeqsolve``. Returns
     ``(u1, status)``; ``u1`` is NaN wherever the status is a failure.
     """
-    tab = explicit_tableau(options.solver) if (options.fused and getattr(model, "fused_kernels", True)) else None
+    tab = explicit_tableau(options.solver) if (options.fused and model.fused_kernels) else None
     if options.fixed:
         if n_fixed_steps is None:
             raise ValueError("fixed-step integration needs n_fixed_steps")
@@ -604,13 +604,11 @@ def _simulate_fused(model, params, u0, t0, t1, n_intervals: int, steps_per_save:
     (which keep a program out of the persistent compilation cache). States from the
     first non-finite one on are NaN, with ``Status.NONFINITE``."""
     n = n_intervals * steps_per_save
-    h = (t1 - t0) / n
-
-    def step(y, g):
-        return rk_step(model.vector_field, t0 + g * h, y, h, params, tab, rolled=rolled), None
+    dt = (t1 - t0) / n_intervals
 
     def interval(y, i):
-        y1, _ = jax.lax.scan(step, y, i * steps_per_save + jnp.arange(steps_per_save, dtype=jnp.float64))
+        y1 = fixed_step_solve(model.vector_field, t0 + i * dt, t0 + (i + 1) * dt, y, params, steps_per_save, tab,
+                              rolled=rolled)
         return y1, y1
 
     _, ys = jax.lax.scan(interval, u0, jnp.arange(n_intervals, dtype=jnp.float64))
@@ -699,7 +697,7 @@ def simulate(
         n_fixed = max(1, int(math.ceil((t1f - t0f) / unit * options.steps_per_period - 1e-9)))
     tab = None
     fused_save = fused_save and n_fixed is not None and n_fixed % (n_save - 1) == 0
-    if fused_save and not dense and options.fused and getattr(model, "fused_kernels", True):
+    if fused_save and not dense and options.fused and model.fused_kernels:
         tab = explicit_tableau(options.solver)
     if tab is not None:
         ys, status, stats = _simulate_fused(model, params, u0, jnp.float64(t0f), jnp.float64(t1f), n_save - 1,
