@@ -443,6 +443,26 @@ class AbstractFlowModel(_AbstractModel):
         check_accuracy(accuracy)
         return None
 
+    #: the fixed-step Runge–Kutta method (a ``floodjax lyapunov --solver`` name) that
+    #: ``floodjax scan`` uses for this model's per-point steps
+    #: (:meth:`scan_steps_per_period`) when the user names none; ``None``: Dopri8
+    scan_solver: ClassVar[Optional[str]] = None
+
+    def scan_steps_per_period(self, params, points: dict) -> Optional[np.ndarray]:
+        """Fixed steps per forcing period for each point of a Lyapunov scan, when one
+        number for the whole grid does not fit the model (``floodjax scan`` asks when
+        ``--steps-per-period`` is not given; :func:`floodjax.scan.parameter_scan` takes
+        the result as its `steps_per_period`); ``None`` (this default): one number for
+        every point (:meth:`steps_per_period`). The box ship overrides it: a constant
+        step across Ω, since fixed steps across its water's section change need it.
+
+        **Arguments**: `params` (concrete: the values not on the grid), `points`:
+        ``{name: array}``, the grid's values of each scanned parameter, all of one shape.
+
+        **Returns** integers >= 1 of that shape, or ``None``.
+        """
+        return None
+
     def explain_failure(
         self, params, u0, *, n_periods: int, t0: float = 0.0, steps_per_period: Optional[int] = None
     ) -> FailureReport:

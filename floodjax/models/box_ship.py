@@ -106,6 +106,8 @@ MIN_STEPS_PER_PERIOD = 10
 #: triangle regime amplify it (Dopri8's large stage coefficients amplify the kick more;
 #: December 2026).
 STEP_SLOSH_PRODUCT_CROSSING = 0.3
+#: parameters that do not change the box's sloshing frequency at its rest state
+_FORCING_ONLY = ("Omega", "A1", "psi")
 
 
 class BoxShipParams(AbstractParams):
@@ -664,6 +666,33 @@ class _AbstractBoxShip(AbstractFlowModel):
         om = np.asarray(params.Omega if omegas is None else omegas, dtype=float)
         n = np.ceil(2.0 * math.pi * w_s / (om * STEP_SLOSH_PRODUCT_CROSSING) - 1e-9).astype(np.int64)
         return np.maximum(n, MIN_STEPS_PER_PERIOD)
+
+    #: Tsit5 for the per-point scans: half Dopri8's stages, and fewer spurious blow-ups
+    #: across χ* at the same step (:data:`STEP_SLOSH_PRODUCT_CROSSING`)
+    scan_solver: ClassVar[Optional[str]] = "tsit5"
+
+    def scan_steps_per_period(self, params: BoxShipParams, points: dict) -> np.ndarray:
+        """:meth:`AbstractFlowModel.scan_steps_per_period`: :meth:`crossing_steps_per_period`
+        at each point, i.e. the same step at every Ω (the sloshing frequency is evaluated
+        once per combination of the scanned parameters other than Ω, A1 and ψ, which do
+        not change it)."""
+        arrays = {k: np.asarray(v, dtype=float) for k, v in points.items()}
+        shape = np.broadcast(*arrays.values()).shape if arrays else ()
+        arrays = {k: np.broadcast_to(v, shape) for k, v in arrays.items()}
+        om = arrays.get("Omega", np.full(shape, float(params.Omega)))
+        others = {k: v for k, v in arrays.items() if k not in _FORCING_ONLY}
+        out = np.empty(shape, dtype=np.int64)
+        if not others:
+            out[...] = self.crossing_steps_per_period(params, om)
+            return out
+        keys = np.stack([v.ravel() for v in others.values()], axis=1)
+        uniq, inv = np.unique(keys, axis=0, return_inverse=True)
+        flat_om, flat_out = om.ravel(), out.reshape(-1)
+        for g, row in enumerate(uniq):
+            sel = inv.ravel() == g
+            flat_out[sel] = self.crossing_steps_per_period(
+                params.replace(**{k: float(x) for k, x in zip(others, row)}), flat_om[sel])
+        return out
 
     def _upright_sloshing_frequency(self, params: BoxShipParams) -> float:
         """The higher linearised frequency at the upright state [rad/s] (|det| form, for

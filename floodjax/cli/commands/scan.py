@@ -102,35 +102,6 @@ def _use_all_cpu_cores() -> None:
         os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={n}".strip()
 
 
-#: parameters that do not change the box ship's sloshing frequency at its rest state
-_FORCING_ONLY = ("Omega", "A1", "psi")
-
-
-def box_steps_per_point(model, params, x, y):
-    """Per-point steps per period (ny, nx) for a Lyapunov scan of the box ship: the same
-    step at every forcing frequency (:meth:`~floodjax.BoxShip.crossing_steps_per_period`,
-    since the water's section change χ* makes coarser fixed steps blow up spuriously; the
-    command then integrates with Tsit5 unless --solver says otherwise); ``None`` for
-    other models."""
-    from ...models.box_ship import _AbstractBoxShip
-
-    if not isinstance(model, _AbstractBoxShip):
-        return None
-    (xn, xv), (yn, yv) = x, y
-    X, Y = np.meshgrid(xv, yv)
-    om = X if xn == "Omega" else (Y if yn == "Omega" else np.full(X.shape, float(params.Omega)))
-    out = np.empty(X.shape, dtype=np.int64)
-    groups = {}  # points by the values of the axes that change the sloshing frequency
-    for idx in np.ndindex(X.shape):
-        key = tuple((n, float(v[idx])) for n, v in ((xn, X), (yn, Y)) if n not in _FORCING_ONLY)
-        groups.setdefault(key, []).append(idx)
-    for key, idxs in groups.items():
-        rows, cols = np.array(idxs).T
-        out[rows, cols] = model.crossing_steps_per_period(params.replace(**dict(key)) if key else params,
-                                                          om[rows, cols])
-    return out
-
-
 def run(args) -> int:
     _use_all_cpu_cores()
     from ...io import FileFormatError
@@ -152,12 +123,13 @@ def run(args) -> int:
     corners = [params.replace(**{x[0]: float(a), y[0]: float(b)}) for a in (x[1][0], x[1][-1]) for b in (y[1][0], y[1][-1])]
     per_point = None
     if args.steps_per_period is None and args.quantity in ("lambda1", "spectrum"):
-        per_point = box_steps_per_point(model, params, x, y)
+        X, Y = np.meshgrid(x[1], y[1])
+        per_point = model.scan_steps_per_period(params, {x[0]: X, y[0]: Y})
     resolve_steps_per_period(args, model, corners)
     if per_point is not None:
         args.steps_per_period = int(per_point.max())
-        if args.solver is None:  # fewer stages, and fewer spurious blow-ups across χ* (BoxShip)
-            args.solver = "tsit5"
+        if args.solver is None:
+            args.solver = model.scan_solver
     if args.quantity in ("lambda1", "spectrum"):
         opts = lyapunov_options(args)
         quantity = LargestExponent(opts) if args.quantity == "lambda1" else Spectrum(opts)
@@ -170,8 +142,8 @@ def run(args) -> int:
             raise CLIError(str(e)) from None
     quiet = args.quiet or args.json
     steps_note = (f"{args.steps_per_period} steps per period" if per_point is None else
-                  f"{int(per_point.min())}–{int(per_point.max())} {args.solver} steps per period (the same step "
-                  "at every Ω)")
+                  f"{int(per_point.min())}–{int(per_point.max())} {args.solver or 'dopri8'} steps per period "
+                  f"(per point, from {type(model).__name__}.scan_steps_per_period)")
     progress(f"scanning {x[0]} × {y[0]} ({len(x[1])} × {len(y[1])} points) of {type(model).__name__} "
              f"for {args.quantity} into {args.out}, {steps_note} ...", quiet=quiet)
     try:
