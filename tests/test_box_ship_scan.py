@@ -77,3 +77,23 @@ def test_cli_box_scan_uses_a_constant_step(capsys, tmp_path):
     out = json.loads(capsys.readouterr().out)
     assert out["steps_per_period"] == [12, 12]
     assert load_scan(tmp_path / "b").manifest["quantity"]["options"]["solver"]["type"] == "Dopri8"
+
+
+def test_cli_box_scan_names_a_command_that_explains_a_failed_point(capsys, tmp_path):
+    """A box scan with a failed point (Omega = 2, A1 = 0.45, where 62 Tsit5 steps per period
+    blow up within the transient; found using the command as a user would) reports it and
+    names the `floodjax lyapunov` command that explains it, at the point's own values and
+    with the scan's step count and solver, so that the explanation is about the same
+    integration (this line raised an IndexError before: the status grid was indexed like
+    the flattened points)."""
+    import json
+
+    from floodjax.cli import main
+
+    args = ["scan", "--model", "box_ship", "--x", "Omega:2:7:2", "--y", "A1:0.45:0.45:1", "--transient", "200",
+            "--align", "10", "--average", "50", "--plot", "", "--quiet", "--json", "--out", str(tmp_path / "s")]
+    assert main(args) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["failed_points"] >= 1
+    note = out["failed_note"]
+    assert "floodjax lyapunov --model box_ship --set Omega=2 --set A1=0.45 --steps-per-period 62 --solver tsit5" in note

@@ -182,14 +182,16 @@ def run(args) -> int:
         "max": float(np.nanmax(vals)) if np.any(np.isfinite(vals)) else None,
     }
     if per_point is not None and res.n_failed:
-        st = np.asarray(res.status)
-        i = np.unravel_index(int(np.argmax((st != 0) & (st != int(Status.NOT_COMPUTED)))), st.shape)
+        st = np.asarray(res.status).ravel()  # grid order, as res.points (N,)
+        i = int(np.argmax((st != 0) & (st != int(Status.NOT_COMPUTED))))
         where = " ".join(f"{n}={float(v[i]):.6g}" for n, v in res.points.items())
+        # the explaining command integrates as the scan did at that point
+        how = f"--steps-per-period {int(per_point.ravel()[i])}" + (f" --solver {args.solver}" if args.solver else "")
         summary["failed_note"] = (
             "in the box model most failed points are motions that leave its validity range (capsize: the deck "
             "immerses or |χ| reaches 80°); a few (about 1% of the valid points in the survival check) are "
             "fixed-step artefacts at the water's section change χ*. The scan does not tell them apart: "
-            f"'floodjax lyapunov --model {model.name} --set {where.replace(' ', ' --set ')}' explains one point "
+            f"'floodjax lyapunov --model {model.name} --set {where.replace(' ', ' --set ')} {how}' explains one point "
             "(the first failed one here)")
     if name == "lambda1":
         summary["fraction_chaotic"] = float(np.mean(vals[np.isfinite(vals)] > 0.01)) if np.any(np.isfinite(vals)) else None
