@@ -33,6 +33,17 @@ def test_orbit_default_is_the_main_job(capsys, tmp_path):
     assert res["state"]["phi_deg"] == pytest.approx(np.degrees(float(orb.state[0])), abs=1e-7)
 
 
+def test_failed_orbit_reports_no_multipliers_or_type(capsys):
+    """A solve that fails (Omega = 0.3, A1 = 2: the roll leaves the model's range and the
+    integration breaks down; found by running the command at the edge of the parameter
+    window) exits 1 with its failure status and gives no Floquet multipliers or Kawakami
+    type: those of a failed last iterate described no periodic solution (before, it printed
+    zero multipliers and 'stable')."""
+    rc, res = run_json(capsys, ["orbit", "--set", "Omega=0.3", "--set", "A1=2.0", "--plot", ""])
+    assert rc == 1 and res["status"] != "SUCCESS"
+    assert "multipliers" not in res and "type" not in res and "stable" not in res
+
+
 def test_set_and_degrees(capsys, tmp_path):
     """--set with a _deg suffix converts degrees to radians; values appear in the result."""
     rc, res = run_json(capsys, ["orbit", "--set", "A1=0.1", "--set", "psi_deg=90", "--plot", ""])

@@ -105,7 +105,9 @@ class PeriodicOrbit(eqx.Module):
 
     def summary(self, degrees: bool = True) -> dict:
         """A JSON-ready dict: state (degrees for angles if `degrees`), multipliers, type,
-        residual, iterations, status."""
+        residual, iterations, status. The multipliers and the type are left out unless
+        the solve converged (a failed solve's last iterate is not a periodic solution, so
+        its Jacobian says nothing about one's stability)."""
         st = np.asarray(self.state, dtype=float)
         names = list(self.state_names) if self.state_names else [f"u{i}" for i in range(st.size)]
         state = {}
@@ -124,7 +126,7 @@ class PeriodicOrbit(eqx.Module):
             "residual": float(self.residual),
             "iterations": int(self.iterations),
         }
-        if np.all(np.isfinite(mu)):
+        if self.converged and np.all(np.isfinite(mu)):
             t = self.type()
             out.update(
                 multipliers=[{"re": float(m.real), "im": float(m.imag), "abs": float(abs(m))} for m in mu],

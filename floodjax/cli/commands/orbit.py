@@ -98,6 +98,9 @@ def run(args) -> int:
     print(f"  Newton iterations {result['iterations']}, residual max|T^N(u0)-u0| = {result['residual']:.3e}")
     for k, v in result["state"].items():
         print(f"  {k:>18s} = {v: .6f}")
+    if not orbit.converged:
+        print("  (the last Newton iterate, not a periodic solution: no multipliers or type; try another --u0, "
+              "a longer --warmup or tighter integrator tolerances)")
     if "multipliers" in result:
         print("  Floquet multipliers (|mu|, arg in deg):")
         for m in result["multipliers"]:
