@@ -123,8 +123,11 @@ def run(args) -> int:
     corners = [params.replace(**{x[0]: float(a), y[0]: float(b)}) for a in (x[1][0], x[1][-1]) for b in (y[1][0], y[1][-1])]
     per_point = None
     if args.steps_per_period is None and args.quantity in ("lambda1", "spectrum"):
-        X, Y = np.meshgrid(x[1], y[1])
-        per_point = model.scan_steps_per_period(params, {x[0]: X, y[0]: Y})
+        from ...models.base import AbstractFlowModel
+
+        if isinstance(model, AbstractFlowModel):  # fixed steps per period: flows only
+            X, Y = np.meshgrid(x[1], y[1])
+            per_point = model.scan_steps_per_period(params, {x[0]: X, y[0]: Y})
     resolve_steps_per_period(args, model, corners)
     if per_point is not None:
         args.steps_per_period = int(per_point.max())
