@@ -47,6 +47,37 @@ def test_closed_form_matches_lagrange_equations_by_autodiff(box):
     np.testing.assert_allclose(dv, jnp.trace(jb, axis1=1, axis2=2), rtol=0, atol=1e-12 * float(jnp.max(jnp.abs(jb))))
 
 
+def test_lane_variant_is_the_same_field(box):
+    """``BoxShip.lane_model()`` (the arrangement the lane kernels run: validity mask at the
+    field's output instead of its input, a speed choice only) is the same vector field and
+    divergence as ``BoxShip``: equal to round-off (1e-13 of |F|, the two differ only in
+    where XLA fuses the same expressions) inside the validity range, and NaN in every
+    component at the same states outside it (deck immersion, |chi| beyond its limit). A
+    subclass keeps its own overrides (it is its own lane model)."""
+    m, p = box
+    lm = m.lane_model()
+    assert isinstance(lm, fj.BoxShip) and lm.name == m.name and lm.lane_model() is lm
+    rng = np.random.default_rng(7)
+    deck = m.deck_immersion_angle(p)
+    us = rng.uniform([-1.3 * deck, -1.5, -2, -3], [1.3 * deck, 1.5, 2, 3], size=(200, 4))
+    a = np.asarray(jax.jit(jax.vmap(lambda u: m.vector_field(0.7, u, p)))(jnp.asarray(us)))
+    b = np.asarray(jax.jit(jax.vmap(lambda u: lm.vector_field(0.7, u, p)))(jnp.asarray(us)))
+    da = np.asarray(jax.jit(jax.vmap(lambda u: m.divergence(0.7, u, p)))(jnp.asarray(us)))
+    db = np.asarray(jax.jit(jax.vmap(lambda u: lm.divergence(0.7, u, p)))(jnp.asarray(us)))
+    bad = np.isnan(a).any(axis=1)
+    assert 20 < bad.sum() < 180  # both sides sampled
+    assert np.all(np.isnan(a[bad])) and np.all(np.isnan(b[bad])) and np.all(np.isnan(db[bad]))
+    assert np.all(np.isfinite(b[~bad])) and np.all(np.isnan(da[bad]))
+    scale = np.max(np.abs(a[~bad]))
+    np.testing.assert_allclose(b[~bad], a[~bad], rtol=0, atol=1e-13 * scale)
+    np.testing.assert_allclose(db[~bad], da[~bad], rtol=0, atol=1e-13 * np.max(np.abs(da[~bad])))
+
+    class Sub(fj.BoxShip):
+        pass
+
+    assert type(Sub().lane_model()) is Sub
+
+
 def test_default_params_overrides_and_interface():
     """``BoxShip().default_params(**overrides)`` works like the simplified model's
     ``fj.default_params(**overrides)``: overrides by name, ``ValueError`` naming an unknown

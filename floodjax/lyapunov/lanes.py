@@ -299,7 +299,7 @@ def make_lane_integrator(
     options). `t0`, `interval` and `max_abs_state` become float64 arrays, `active_steps`
     (``None`` or at most `steps_per_period`) an int32 scalar."""
     return LaneIntegrator(
-        model=model,
+        model=model.lane_model(),
         t0=jnp.asarray(t0, jnp.float64),
         interval=jnp.asarray(interval, jnp.float64),
         max_abs=jnp.asarray(max_abs_state, jnp.float64),

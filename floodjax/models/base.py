@@ -411,6 +411,18 @@ class AbstractFlowModel(_AbstractModel):
         step. Traceable; `u0`, `u1` (n,), returns (n, n) or ``None``."""
         return None
 
+    def lane_model(self) -> "AbstractFlowModel":
+        """The same model arranged for the lane kernels, which integrate a batch of
+        trajectories at once with their tangents (:class:`floodjax.lyapunov.LaneIntegrator`:
+        Lyapunov spectra, scans, sweeps); this default returns the model itself.
+
+        A performance hook only: the variant must have the same vector field (to
+        round-off), parameters and hooks. A single trajectory costs mostly kernel
+        launches on XLA:CPU, a batch mostly arithmetic, and the two can prefer different
+        arrangements of the same expressions (the box ship masks its validity range at
+        the field's input for single trajectories and at its output on lanes)."""
+        return self
+
     def forcing_frequency(self, params):
         """Angular frequency Ω [rad/s] of the periodic forcing (the parameter named by
         ``frequency_parameter``), or ``None`` (autonomous)."""

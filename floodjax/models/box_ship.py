@@ -445,6 +445,16 @@ class _AbstractBoxShip(AbstractFlowModel):
     def _valid(self, u, p):
         return (jnp.abs(u[0]) < _deck_angle(p)) & (jnp.abs(u[1]) < CHI_LIMIT)
 
+    def _mask(self, u, p):
+        """`u` inside the validity range, NaN (every component) outside it. Masking the
+        field's input instead of its output (``jnp.where(valid, F(u), nan)``) gives the
+        same NaN field outside the range, and lets XLA fuse the field with the Runge–Kutta
+        stage sums: the output select split each stage into twice as many kernels, and
+        doubled the cost of a fixed Dopri8 step (10.2 → 5.0 µs, December 2026). On lanes
+        (a batch with tangents) the output select is the faster one
+        (:meth:`lane_model`)."""
+        return u + jnp.where(self._valid(u, p), 0.0, jnp.nan)
+
     def forcing(self, t, p):
         """The forcing moment A0 + A1 sin(Ωt + ψ) [s⁻²]."""
         return forcing_moment(t, p)
@@ -811,11 +821,34 @@ class BoxShip(_AbstractBoxShip):
     def vector_field_given_forcing(self, t, u, p, f):
         """F(t, u) given the forcing moment f; NaN outside the valid range (see the module
         docstring)."""
-        return jnp.where(self._valid(u, p), explicit_field_given_forcing(f, u, p), jnp.nan)
+        return explicit_field_given_forcing(f, self._mask(u, p), p)
 
     def divergence(self, t, u, p):
         """tr ∂F/∂u in closed form (:func:`explicit_divergence`); NaN outside the valid range."""
+        return explicit_divergence(self._mask(u, p), p)
+
+    def lane_model(self) -> "BoxShip":
+        """:class:`_BoxShipLanes`: the same field with the validity mask at its output,
+        which the lane kernels run faster (:meth:`AbstractFlowModel.lane_model`). A
+        subclass gets itself (its overrides must not be lost for speed)."""
+        return _BoxShipLanes() if type(self) is BoxShip else self
+
+
+class _BoxShipLanes(BoxShip):
+    """:class:`BoxShip` for the lane kernels (:meth:`BoxShip.lane_model`): the same field,
+    NaN outside the validity range by a select on the field's output instead of its
+    input. Measured on a 16×16 box λ1 scan (Tsit5, 150 periods, 2 cores, CPU time, load
+    1–5): 3.7–3.9 s against 5.2–5.8 s with the input mask (the single-trajectory
+    arrangement, which is twice as fast there; December 2026)."""
+
+    def vector_field_given_forcing(self, t, u, p, f):
+        return jnp.where(self._valid(u, p), explicit_field_given_forcing(f, u, p), jnp.nan)
+
+    def divergence(self, t, u, p):
         return jnp.where(self._valid(u, p), explicit_divergence(u, p), jnp.nan)
+
+    def lane_model(self) -> "BoxShip":
+        return self
 
 
 class BoxShipLagrangian(_AbstractBoxShip):
