@@ -4,6 +4,7 @@ import math
 from typing import ClassVar
 
 import diffrax
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -311,15 +312,45 @@ def test_t0_is_a_value_not_a_compile_time_constant_and_stats():
     array), and the result's stats say how much work was done (points, periods,
     Runge–Kutta steps per point); the summary gives only angle states in degrees (none
     for the linear oscillator, whose states are x and v)."""
-    from floodjax.lyapunov.flow_kernel import _spectrum_jit
+    from floodjax.lyapunov.flow_kernel import _spectrum_jit_default, _spectrum_jit_legacy
+
+    def compiled():  # both compiled variants (lane_compiler_options picks one per model and k)
+        return _spectrum_jit_default._cached._cache_size() + _spectrum_jit_legacy._cached._cache_size()
 
     m = fj.LinearOscillator()
     opts = LyapunovOptions(n_transient=10, n_average=300, steps_per_period=20)
     a = lyapunov_spectrum(m, options=opts)
-    n = _spectrum_jit._cached._cache_size()
+    n = compiled()
     b = lyapunov_spectrum(m, options=opts.replace(t0=0.37))
-    assert _spectrum_jit._cached._cache_size() == n
+    assert compiled() == n
     zw = float(m.default_params().zeta * m.default_params().omega0)
     assert float(b.sum) == pytest.approx(-2 * zw, rel=1e-9)  # the phase does not change the trace
     assert a.stats == dict(a.stats, n_points=1, n_periods=320, n_steps=6400) and a.stats["wall_time_s"] > 0
     assert "final_state_deg" not in a.summary()
+
+
+def test_lane_compiler_options_choose_emitters_not_results():
+    """The lane kernels' XLA:CPU emitter choice (lane_compiler_options: the older loop
+    emitters for one tangent vector and for the box ship, measured faster there) changes
+    code generation only: lambda1 of the flooded ship at a periodic point computed by the
+    legacy-emitter kernel (LargestExponent's choice) equals the default-emitter kernel's to
+    1e-12 1/s (round-off in the order of operations; the exponent itself is about -0.007 1/s), and
+    the rule picks the options as documented (1 tangent: legacy; 4 on the flooded ship:
+    default; 4 on the box: legacy)."""
+    from floodjax.lyapunov.flow_kernel import _spectrum_jit_default, _spectrum_jit_legacy
+    from floodjax.lyapunov.lanes import LEGACY_CPU_EMITTERS, lane_compiler_options, lane_integrator_from_options
+
+    m, box = fj.FloodedShip(), fj.BoxShip()
+    assert lane_compiler_options(m, 1) == LEGACY_CPU_EMITTERS and lane_compiler_options(m, 4) is None
+    assert lane_compiler_options(box, 4) == LEGACY_CPU_EMITTERS
+    assert lane_compiler_options(box.lane_model(), 4) == LEGACY_CPU_EMITTERS
+    p = fj.default_params(A1=0.3)
+    opts = LyapunovOptions(n_transient=100, n_average=100, steps_per_period=10, n_exponents=1, divergence=False)
+    system = lane_integrator_from_options(m, opts)
+    u0 = jnp.asarray(m.rest_state(p))[:, None]
+    pb = jax.tree_util.tree_map(jnp.asarray, p)
+    args = (system, pb, u0, 1, opts.n_transient, opts.n_align, opts.n_average, opts.history_points, False)
+    a = np.asarray(_spectrum_jit_default(*args)["exponents"])
+    b = np.asarray(_spectrum_jit_legacy(*args)["exponents"])
+    assert np.all(np.isfinite(a)) and abs(float(a[0, 0])) > 1e-3
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-12)

@@ -21,7 +21,7 @@ from jaxtyping import ArrayLike
 
 from ..models.base import AbstractFlowModel, AbstractParams, as_real_array, params_are_concrete
 from ..status import Status, raise_if_failed
-from .lanes import LaneIntegrator, batch_size, lane_integrator_from_options
+from .lanes import LEGACY_CPU_EMITTERS, LaneIntegrator, batch_size, lane_compiler_options, lane_integrator_from_options
 from .options import LyapunovOptions, history_blocks
 from .qr import reorthonormalize
 from .results import LyapunovSpectrum
@@ -93,8 +93,7 @@ def flow_spectrum_lanes(system: LaneIntegrator, params, u0, *, k: int, n_transie
     return out
 
 
-@eqx.filter_jit
-def _spectrum_jit(system, params, u0, k, n_transient, n_align, n_average, history_points, divergence):
+def _spectrum_call(system, params, u0, k, n_transient, n_align, n_average, history_points, divergence):
     out = flow_spectrum_lanes(
         system, params, u0, k=k, n_transient=n_transient, n_align=n_align, n_average=n_average,
         history_points=history_points, divergence=divergence,
@@ -104,6 +103,16 @@ def _spectrum_jit(system, params, u0, k, n_transient, n_align, n_average, histor
         out[name] = jnp.moveaxis(out[name], -1, 0)
     out["interval"] = jnp.broadcast_to(out["interval"], out["status"].shape)
     return out
+
+
+_spectrum_jit_default = eqx.filter_jit(_spectrum_call)
+_spectrum_jit_legacy = eqx.filter_jit(_spectrum_call, compiler_options=dict(LEGACY_CPU_EMITTERS))
+
+
+def _spectrum_jit(system, params, u0, k, *args):
+    """The compiled spectrum kernel, with :func:`~floodjax.lyapunov.lanes.lane_compiler_options`."""
+    fn = _spectrum_jit_legacy if lane_compiler_options(system.model, k) else _spectrum_jit_default
+    return fn(system, params, u0, k, *args)
 
 
 def default_state(model, params) -> np.ndarray:

@@ -284,6 +284,29 @@ class LaneIntegrator(eqx.Module):
         return jnp.concatenate([u[None], rest], axis=0)
 
 
+#: XLA:CPU compile options of the lane kernels where they measured faster: XLA's older
+#: elemental loop emitters instead of its fusion emitters (``xla_cpu_use_fusion_emitters``).
+#: Measured (32 × 32 scans, 50 + 100 periods, Dopri8 at 10 steps per period, 2 cores,
+#: CPU time, December 2026): λ1 of the flooded ship 0.50 → 0.25 s and of the box
+#: 4.8 → 3.7 s (Tsit5 at the box's crossing steps 8.8 → 7.1 s), the box's 4-exponent
+#: spectrum 14.1 → 8.7 s; but the flooded ship's spectrum 0.68 → 1.34 s, so it keeps
+#: the default. Compilation is also shorter (box spectrum 19 → 13 s).
+LEGACY_CPU_EMITTERS = {"xla_cpu_use_fusion_emitters": False}
+
+
+def lane_compiler_options(model: AbstractFlowModel, n_tangents: int) -> Optional[dict]:
+    """XLA compile options for a lane kernel of `model` with `n_tangents` tangent vectors
+    (``None``: the defaults). On the CPU backend :data:`LEGACY_CPU_EMITTERS` for one
+    tangent vector (λ1, any model) and for models that declare
+    ``lane_cpu_legacy_emitters`` (the box ship); elsewhere ``None``. Run time only: the
+    arithmetic is the same up to round-off."""
+    if jax.default_backend() != "cpu":
+        return None
+    if n_tangents <= 1 or model.lane_cpu_legacy_emitters:
+        return dict(LEGACY_CPU_EMITTERS)
+    return None
+
+
 def make_lane_integrator(
     model: AbstractFlowModel,
     *,

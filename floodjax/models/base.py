@@ -357,6 +357,10 @@ class AbstractFlowModel(_AbstractModel):
     #: stages of it makes XLA compile for minutes, while diffrax's stage loop traces it
     #: once.
     fused_kernels: ClassVar[bool] = True
+    #: whether the lane kernels (Lyapunov spectra, scans) compile faster code for this
+    #: model with XLA:CPU's older loop emitters (:func:`floodjax.lyapunov.lanes.lane_compiler_options`;
+    #: a measured per-model choice, True for the box ship's large closed-form field)
+    lane_cpu_legacy_emitters: ClassVar[bool] = False
     #: the parameter that is the forcing frequency Ω [rad/s] (``None``: autonomous)
     frequency_parameter: ClassVar[Optional[str]] = None
     #: the parameter that is the forcing amplitude (``None``: the model names none)

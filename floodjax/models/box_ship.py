@@ -817,6 +817,9 @@ class BoxShip(_AbstractBoxShip):
     """
 
     name: ClassVar[str] = "box_ship"
+    #: its lane kernels run 1.3–1.6× faster with XLA:CPU's loop emitters (measured, see
+    #: :data:`floodjax.lyapunov.lanes.LEGACY_CPU_EMITTERS`)
+    lane_cpu_legacy_emitters: ClassVar[bool] = True
 
     def vector_field_given_forcing(self, t, u, p, f):
         """F(t, u) given the forcing moment f; NaN outside the valid range (see the module

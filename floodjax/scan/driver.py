@@ -193,9 +193,24 @@ def _check_steps(steps, quantity, model, N: int) -> Optional[np.ndarray]:
     return a.astype(np.int64)
 
 
-@eqx.filter_jit
-def _run_kernel(kernel, params, u0):
+def _call_kernel(kernel, params, u0):
     return kernel(params, u0)
+
+
+_run_kernel = eqx.filter_jit(_call_kernel)
+_JITS_WITH_OPTIONS: dict = {}
+
+
+def _kernel_runner(quantity: ScanQuantity, model, n: int):
+    """The jitted chunk runner: with the quantity's XLA compile options
+    (:meth:`ScanQuantity.compiler_options`), one jitted function per set of options."""
+    opts = quantity.compiler_options(model, n)
+    if not opts:
+        return _run_kernel
+    key = tuple(sorted(opts.items()))
+    if key not in _JITS_WITH_OPTIONS:
+        _JITS_WITH_OPTIONS[key] = eqx.filter_jit(_call_kernel, compiler_options=dict(opts))
+    return _JITS_WITH_OPTIONS[key]
 
 
 class _Chunks:
@@ -399,6 +414,7 @@ def parameter_scan(
 
         kernel = _Kernel(model, quantity)
         sorted_steps = None if steps is None else steps[order]
+        runner = _kernel_runner(quantity, model, model.n_state)
         bar = _Progress(N, progress and writer)
         done_points = sum(layout.bounds(c)[1] - layout.bounds(c)[0] for c in skip)
         t_start = time.perf_counter()
@@ -410,7 +426,7 @@ def parameter_scan(
             if sorted_steps is not None:
                 lo, hi = layout.bounds(c)
                 kernel = _Kernel(model, quantity, jnp.asarray(int(sorted_steps[lo:hi].max()), jnp.int32))
-            data = chunks.collect(c, _run_kernel(kernel, *chunks.inputs(c, base)))
+            data = chunks.collect(c, runner(kernel, *chunks.inputs(c, base)))
             if store is not None:
                 store.save_chunk(c, data)
             lo, hi = layout.bounds(c)

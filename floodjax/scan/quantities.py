@@ -6,14 +6,14 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-from typing import ClassVar, Union
+from typing import ClassVar, Optional, Union
 
 import diffrax
 import equinox as eqx
 import jax.numpy as jnp
 
 from ..lyapunov.flow_kernel import flow_spectrum_lanes
-from ..lyapunov.lanes import lane_integrator_from_options, make_lane_integrator
+from ..lyapunov.lanes import lane_compiler_options, lane_integrator_from_options, make_lane_integrator
 from ..lyapunov.map_kernel import map_spectrum_lanes
 from ..lyapunov.options import LyapunovOptions, MapLyapunovOptions, check_explicit_solver, check_ints
 from ..lyapunov.results import convergence
@@ -44,6 +44,11 @@ class ScanQuantity(eqx.Module):
 
     def kernel(self, model, params, u0) -> dict:
         raise NotImplementedError
+
+    def compiler_options(self, model, n: int) -> Optional[dict]:
+        """XLA compile options for this quantity's kernel on `model` (state size `n`);
+        ``None`` (this default): JAX's defaults."""
+        return None
 
     def kernel_at_steps(self, model, params, u0, steps_per_period) -> dict:
         """:meth:`kernel` at `steps_per_period` fixed steps per period (a traced int32
@@ -133,6 +138,11 @@ class Spectrum(ScanQuantity):
     def _divergence(self) -> bool:
         return isinstance(self.options, LyapunovOptions) and self.options.divergence
 
+    def compiler_options(self, model, n):
+        if not isinstance(model, AbstractFlowModel):
+            return None
+        return lane_compiler_options(model, self._k(n))
+
     def outputs(self, n):
         k = self._k(n)
         out = {"exponents": (k,), "convergence": (k,), "final_state": (n,)}
@@ -162,12 +172,14 @@ class Spectrum(ScanQuantity):
 
 
 class LargestExponent(ScanQuantity):
-    """Only λ1 (one tangent vector instead of n). Measured on the flooded ship
-    (benchmarks/bench_lyapunov.py: 64 × 64 and 32 × 32 grids, 200 + 500 periods, Dopri8
-    at 10 steps per period, 2 CPU devices): 0.50–0.66 of the cost of the full
-    4-exponent spectrum (0.50 wall and 0.60 CPU time on the 64 × 64 grid, December
-    2026), i.e. 1.5–2× cheaper — not 4×, because the state-only transient (200 of the
-    700 periods), the state's own stages and the per-period overheads are not reduced.
+    """Only λ1 (one tangent vector instead of n). Its kernel compiles with XLA:CPU's loop
+    emitters (:func:`~floodjax.lyapunov.lanes.lane_compiler_options`), which halve its
+    cost on the flooded ship. Measured on the flooded ship (benchmarks/bench_lyapunov.py,
+    200 + 500 periods, Dopri8 at 10 steps per period, 2 CPU devices; figures in
+    docs/lyapunov.md): about a third of the cost of the full 4-exponent spectrum (before
+    the emitter choice 0.50–0.66) — not a quarter, because the state-only transient (200
+    of the 700 periods), the state's own stages and the per-period overheads are not
+    reduced.
     Outputs: ``lambda1`` [1/s], ``convergence``, ``final_state``."""
 
     options: SpectrumOptions = LyapunovOptions()
@@ -176,6 +188,9 @@ class LargestExponent(ScanQuantity):
 
     def __check_init__(self):
         _check_spectrum_options(self.options)
+
+    def compiler_options(self, model, n):
+        return lane_compiler_options(model, 1) if isinstance(model, AbstractFlowModel) else None
 
     def outputs(self, n):
         return {"lambda1": (), "convergence": (), "final_state": (n,)}
