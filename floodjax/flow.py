@@ -33,10 +33,10 @@ from __future__ import annotations
 import functools
 import math
 import operator
+import sys
 import warnings
-from typing import NamedTuple, Optional
+from typing import TYPE_CHECKING, NamedTuple, Optional
 
-import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -45,20 +45,49 @@ import numpy as np
 from .models.base import AbstractFlowModel, AbstractParams, params_are_concrete
 from .status import FloodjaxWarning, Status, raise_if_failed
 
+if TYPE_CHECKING:
+    import diffrax
+
+
+def _diffrax():
+    """diffrax, imported on first use: the default options (:class:`IntegratorOptions`
+    with Dopri8 and the fused kernels) never need it, and importing it costs about 0.4 s
+    of every command. Any solve through ``diffrax.diffeqsolve`` imports it here."""
+    import diffrax
+
+    return diffrax
+
+
+def _is_default(obj, cls_name: str) -> bool:
+    """True for None and for diffrax's ``cls_name()`` with its default settings (which
+    :class:`IntegratorOptions` stores as None: equal options whichever way they were
+    spelt). A diffrax object exists only once diffrax is imported, so this never imports
+    it."""
+    if obj is None:
+        return True
+    dfx = sys.modules.get("diffrax")
+    if dfx is None:
+        return False
+    cls = getattr(dfx, cls_name)
+    return type(obj) is cls and bool(obj == cls())
+
 
 class IntegratorOptions(eqx.Module):
     """Settings of the ODE solver (immutable; checked on construction).
 
     **Fields**
 
-    - `solver`: a diffrax solver (default ``diffrax.Dopri8()``).
+    - `solver`: a diffrax solver (default ``diffrax.Dopri8()``; None also means it). The
+      default is held as None and resolved on first read of ``options.solver``, so the
+      fused kernels of the default options run from floodjax's copy of the Dopri8 tableau
+      (:attr:`tableau`) without importing diffrax.
     - `rtol`, `atol`: tolerances of the adaptive controller.
     - `max_steps`: the step budget of one solve.
     - `steps_per_period`: if given, fixed steps of length (forcing period)/steps_per_period
       (for autonomous models: steps per unit time); the tolerances are then unused.
     - `dt0`: initial step for the adaptive controller (``None``: chosen by diffrax).
     - `adjoint`: how to differentiate through ``diffrax.diffeqsolve`` (default
-      ``ForwardMode``).
+      ``diffrax.ForwardMode()``; None also means it, resolved like `solver`).
     - `fused`: for final-state solves (Poincaré maps, Newton, continuation) use floodjax's
       fused Runge–Kutta kernels over the diffrax solver's tableau (default True; about 5×
       less overhead per step than ``diffeqsolve`` on XLA:CPU). The adaptive fused kernel
@@ -75,19 +104,44 @@ class IntegratorOptions(eqx.Module):
       ``floodjax orbit`` command uses it); default False.
     """
 
-    solver: diffrax.AbstractSolver = diffrax.Dopri8()
-    rtol: float = 1e-10
-    atol: float = 1e-10
-    max_steps: int = 200_000
-    steps_per_period: Optional[int] = None
-    dt0: Optional[float] = None
-    adjoint: diffrax.AbstractAdjoint = diffrax.ForwardMode()
-    fused: bool = True
-    rolled: bool = False
+    _solver: Optional["diffrax.AbstractSolver"]
+    rtol: float
+    atol: float
+    max_steps: int
+    steps_per_period: Optional[int]
+    dt0: Optional[float]
+    _adjoint: Optional["diffrax.AbstractAdjoint"]
+    fused: bool
+    rolled: bool
+
+    def __init__(
+        self,
+        solver: Optional["diffrax.AbstractSolver"] = None,
+        rtol: float = 1e-10,
+        atol: float = 1e-10,
+        max_steps: int = 200_000,
+        steps_per_period: Optional[int] = None,
+        dt0: Optional[float] = None,
+        adjoint: Optional["diffrax.AbstractAdjoint"] = None,
+        fused: bool = True,
+        rolled: bool = False,
+    ):
+        self._solver = None if _is_default(solver, "Dopri8") else solver
+        self.rtol = rtol
+        self.atol = atol
+        self.max_steps = max_steps
+        self.steps_per_period = steps_per_period
+        self.dt0 = dt0
+        self._adjoint = None if _is_default(adjoint, "ForwardMode") else adjoint
+        self.fused = fused
+        self.rolled = rolled
 
     def __check_init__(self):
-        if not isinstance(self.solver, diffrax.AbstractSolver):
-            raise TypeError(f"solver must be a diffrax solver, got {type(self.solver).__name__}")
+        dfx = sys.modules.get("diffrax")  # a diffrax object exists only once diffrax is imported
+        if self._solver is not None and not (dfx is not None and isinstance(self._solver, dfx.AbstractSolver)):
+            raise TypeError(f"solver must be a diffrax solver, got {type(self._solver).__name__}")
+        if self._adjoint is not None and not (dfx is not None and isinstance(self._adjoint, dfx.AbstractAdjoint)):
+            raise TypeError(f"adjoint must be a diffrax adjoint, got {type(self._adjoint).__name__}")
         for name in ("rtol", "atol"):
             v = getattr(self, name)
             # a tolerance of 1 or more (in state units for atol) controls nothing: the
@@ -112,10 +166,37 @@ class IntegratorOptions(eqx.Module):
     def fixed(self) -> bool:
         return self.steps_per_period is not None
 
-    def replace(self, **changes) -> "IntegratorOptions":
-        import dataclasses
+    @property
+    def solver(self) -> "diffrax.AbstractSolver":
+        """The diffrax solver (``diffrax.Dopri8()`` by default: reading it imports diffrax)."""
+        return _diffrax().Dopri8() if self._solver is None else self._solver
 
-        return dataclasses.replace(self, **changes)
+    @property
+    def adjoint(self) -> "diffrax.AbstractAdjoint":
+        """The diffrax adjoint (``diffrax.ForwardMode()`` by default: reading it imports diffrax)."""
+        return _diffrax().ForwardMode() if self._adjoint is None else self._adjoint
+
+    @property
+    def forward_mode(self) -> bool:
+        """True when the adjoint is forward mode (the default), without importing diffrax."""
+        return self._adjoint is None or isinstance(self._adjoint, _diffrax().ForwardMode)
+
+    @property
+    def tableau(self) -> Optional[_Tableau]:
+        """The solver's Butcher tableau (:func:`explicit_tableau`; the default Dopri8's from
+        floodjax's own copy, without importing diffrax), None for a solver without one."""
+        return DOPRI8_TABLEAU if self._solver is None else explicit_tableau(self._solver)
+
+    def replace(self, **changes) -> "IntegratorOptions":
+        """A copy with the named fields changed (``TypeError`` for an unknown name)."""
+        kw = dict(solver=self._solver, rtol=self.rtol, atol=self.atol, max_steps=self.max_steps,
+                  steps_per_period=self.steps_per_period, dt0=self.dt0, adjoint=self._adjoint, fused=self.fused,
+                  rolled=self.rolled)
+        unknown = sorted(set(changes) - set(kw))
+        if unknown:
+            raise TypeError(f"IntegratorOptions has no field(s) {', '.join(unknown)}; fields are {', '.join(kw)}")
+        kw.update(changes)
+        return IntegratorOptions(**kw)
 
 
 DEFAULT_OPTIONS = IntegratorOptions()
@@ -158,12 +239,13 @@ def forcing_period(model: AbstractFlowModel, params: AbstractParams):
     return 2.0 * jnp.pi / omega
 
 
-def _term(model: AbstractFlowModel) -> diffrax.ODETerm:
-    return diffrax.ODETerm(lambda t, y, args: model.vector_field(t, y, args))
+def _term(model: AbstractFlowModel) -> "diffrax.ODETerm":
+    return _diffrax().ODETerm(lambda t, y, args: model.vector_field(t, y, args))
 
 
 def diffrax_status(result, y) -> jnp.ndarray:
     """floodjax :class:`Status` (int32 array) from a diffrax result and the final state."""
+    diffrax = _diffrax()
     ok = result == diffrax.RESULTS.successful
     maxs = result == diffrax.RESULTS.max_steps_reached
     st = jnp.where(ok, Status.SUCCESS, jnp.where(maxs, Status.MAX_STEPS_REACHED, Status.INTEGRATION_FAILED))
@@ -200,6 +282,16 @@ def explicit_tableau(solver) -> Optional[_Tableau]:
     except Exception:  # pragma: no cover - solvers without an error order
         order = None
     return _Tableau(c, a, b, b_err, None if order is None else float(order))
+
+
+def _dopri8_tableau() -> _Tableau:
+    from . import _dopri8_tableau as d
+
+    return _Tableau(d.C, d.A, d.B, d.B_ERROR, d.ERROR_ORDER)
+
+
+#: the default solver's tableau (diffrax's ``Dopri8``, floodjax's copy: no diffrax import)
+DOPRI8_TABLEAU = _dopri8_tableau()
 
 
 def used_stages(tab: _Tableau) -> int:
@@ -465,7 +557,7 @@ def integrate(
     ``diffrax.diffeqsolve``. Returns
     ``(u1, status)``; ``u1`` is NaN wherever the status is a failure.
     """
-    tab = explicit_tableau(options.solver) if (options.fused and model.fused_kernels) else None
+    tab = options.tableau if (options.fused and model.fused_kernels) else None
     if options.fixed:
         if n_fixed_steps is None:
             raise ValueError("fixed-step integration needs n_fixed_steps")
@@ -477,7 +569,7 @@ def integrate(
         tab is not None
         and tab.b_error is not None
         and tab.error_order is not None
-        and isinstance(options.adjoint, diffrax.ForwardMode)
+        and options.forward_mode
     ):
         u1, status, _ = adaptive_step_solve(
             model.vector_field,
@@ -509,7 +601,7 @@ def solve_between(
     *,
     options: IntegratorOptions = DEFAULT_OPTIONS,
     n_fixed_steps: Optional[int] = None,
-    saveat: Optional[diffrax.SaveAt] = None,
+    saveat: Optional["diffrax.SaveAt"] = None,
 ):
     """One ``diffrax.diffeqsolve`` from t0 to t1 (traceable; no input checks).
 
@@ -518,6 +610,7 @@ def solve_between(
     (diffrax's ``StepTo``). Returns the diffrax ``Solution`` (``throw=False``: failures
     are in ``sol.result``).
     """
+    diffrax = _diffrax()
     if saveat is None:
         saveat = diffrax.SaveAt(t1=True)
     if options.fixed:
@@ -565,7 +658,7 @@ class Trajectory(eqx.Module):
     status: jnp.ndarray
     stats: dict
     state_names: tuple = eqx.field(static=True)
-    solution: Optional[diffrax.Solution] = None
+    solution: Optional["diffrax.Solution"] = None
     validity: Optional[object] = eqx.field(static=True, default=None)
 
     def __getitem__(self, name: str):
@@ -587,7 +680,7 @@ class Trajectory(eqx.Module):
 
 @eqx.filter_jit
 def _simulate_jit(model, params, u0, t0, t1, ts, options, n_fixed_steps, dense):
-    saveat = diffrax.SaveAt(ts=ts, dense=dense)
+    saveat = _diffrax().SaveAt(ts=ts, dense=dense)
     sol = solve_between(model, params, u0, t0, t1, options=options, n_fixed_steps=n_fixed_steps, saveat=saveat)
     status = diffrax_status(sol.result, sol.ys[-1])
     ys = jnp.where(jnp.isfinite(sol.ys), sol.ys, jnp.nan)
@@ -698,7 +791,7 @@ def simulate(
     tab = None
     fused_save = fused_save and n_fixed is not None and n_fixed % (n_save - 1) == 0
     if fused_save and not dense and options.fused and model.fused_kernels:
-        tab = explicit_tableau(options.solver)
+        tab = options.tableau
     if tab is not None:
         ys, status, stats = _simulate_fused(model, params, u0, jnp.float64(t0f), jnp.float64(t1f), n_save - 1,
                                             n_fixed // (n_save - 1), tab, options.rolled)

@@ -28,11 +28,18 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .flow import DEFAULT_OPTIONS, IntegratorOptions, check_time, diffrax_status, forcing_period, integrate, solve_between
+from .flow import (
+    DEFAULT_OPTIONS,
+    IntegratorOptions,
+    _diffrax,
+    check_time,
+    diffrax_status,
+    forcing_period,
+    integrate,
+    solve_between,
+)
 from .models.base import AbstractFlowModel, AbstractMapModel, AbstractParams, params_are_concrete
 from .status import Status
-
-import diffrax
 
 #: a map in floodjax's protocol: ``T(u, params) -> (u_next, status)``
 MapFn = Callable[[jnp.ndarray, AbstractParams], tuple]
@@ -282,7 +289,7 @@ def _strobe_diffrax_jit(model, params, u0, t0, n_transient, n_samples, options):
     ts = t0 + period * jnp.arange(n_transient, n_transient + n_samples, dtype=jnp.float64)
     n_fixed = (n_transient + n_samples - 1) * options.steps_per_period if options.fixed else None
     sol = solve_between(model, params, u0, t0, ts[-1], options=options, n_fixed_steps=n_fixed,
-                        saveat=diffrax.SaveAt(ts=ts))
+                        saveat=_diffrax().SaveAt(ts=ts))
     status = diffrax_status(sol.result, sol.ys[-1])
     ys = jnp.where(jnp.isfinite(sol.ys), sol.ys, jnp.nan)
     return ts, ys, status
@@ -322,11 +329,10 @@ def stroboscopic_samples(
     params, u0 = _prepare(model, params, u0)
     forcing_period(model, model.default_params())  # ValueError for an autonomous model, before compiling
     check_time(t0, "t0")
-    from .flow import explicit_tableau
     from .lyapunov.lanes import make_lane_integrator  # (imported here: floodjax.lyapunov imports this module's users)
 
     t0 = jnp.asarray(t0, dtype=jnp.float64)
-    tab = explicit_tableau(options.solver) if (options.fused and model.fused_kernels) else None
+    tab = options.tableau if (options.fused and model.fused_kernels) else None
     if options.fixed and tab is not None:
 
         system = make_lane_integrator(model, steps_per_period=options.steps_per_period, solver=options.solver,

@@ -113,12 +113,20 @@ def add_integrator_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--solver", default="dopri8", choices=["dopri8", "dopri5", "tsit5"], help="Runge–Kutta method")
 
 
-def integrator_options(args):
+def cli_solver(name: str):
+    """The diffrax solver named by ``--solver``; None (the options' default, Dopri8) for
+    ``dopri8``, so that a default run does not import diffrax (about 0.4 s)."""
+    if name == "dopri8":
+        return None
     import diffrax
 
+    return {"dopri5": diffrax.Dopri5, "tsit5": diffrax.Tsit5}[name]()
+
+
+def integrator_options(args):
     from ..flow import IntegratorOptions
 
-    solver = {"dopri8": diffrax.Dopri8, "dopri5": diffrax.Dopri5, "tsit5": diffrax.Tsit5}[args.solver]()
+    solver = cli_solver(args.solver)
     try:
         return IntegratorOptions(solver=solver, rtol=args.rtol, atol=args.atol, steps_per_period=args.steps_per_period)
     except (TypeError, ValueError) as e:

@@ -51,7 +51,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..compilation_cache import persistent_filter_jit, stable_key
-from ..flow import IntegratorOptions, explicit_tableau, fixed_step_solve, integrate
+from ..flow import IntegratorOptions, fixed_step_solve, integrate
 from ..models.base import AbstractFlowModel, AbstractMapModel, AbstractParams
 from ..poincare import _with_status, iterate, make_map, resolve_period
 from ..status import Status
@@ -288,7 +288,7 @@ def _rolled_flow_map(model, opts: IntegratorOptions, t0: float, fraction: float,
     ``rolled=True``); None for adaptive options or solvers without a tableau."""
     if not opts.fixed:
         return None
-    tab = explicit_tableau(opts.solver)
+    tab = opts.tableau
     if tab is None:
         return None
     n_steps = int(round(opts.steps_per_period * fraction))

@@ -70,12 +70,11 @@ def continuation_integrator(args, model=None, params=None, ranges=None):
     (:meth:`floodjax.models.base.AbstractFlowModel.steps_per_period`), evaluated at the
     lowest forcing frequency in `ranges` ({parameter: (low, high)}) when the frequency
     parameter is swept (the map error grows as Ω falls)."""
-    import diffrax
-
     from ...continuation.system import DEFAULT_STEPS_PER_PERIOD
     from ...flow import IntegratorOptions
+    from ..common import cli_solver
 
-    solver = {"dopri8": diffrax.Dopri8, "dopri5": diffrax.Dopri5, "tsit5": diffrax.Tsit5}[args.solver]()
+    solver = cli_solver(args.solver)
     spp = args.steps_per_period
     if spp is None:
         spp = DEFAULT_STEPS_PER_PERIOD
