@@ -42,7 +42,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .models.base import AbstractFlowModel, AbstractParams, params_are_concrete
+from .compilation_cache import persistent_filter_jit
+from .models.base import AbstractFlowModel, AbstractParams, float64_array, params_are_concrete
 from .status import FloodjaxWarning, Status, raise_if_failed
 
 if TYPE_CHECKING:
@@ -688,7 +689,6 @@ def _simulate_jit(model, params, u0, t0, t1, ts, options, n_fixed_steps, dense):
     return ys, status, stats, (sol if dense else None)
 
 
-@eqx.filter_jit
 def _simulate_fused(model, params, u0, t0, t1, n_intervals: int, steps_per_save: int, tab: _Tableau, rolled: bool):
     """Fixed steps of the fused Runge–Kutta kernel (:func:`rk_step`) from t0 to t1,
     saving every `steps_per_save` steps (``n_intervals + 1`` states, t0 included): what
@@ -712,6 +712,11 @@ def _simulate_fused(model, params, u0, t0, t1, n_intervals: int, steps_per_save:
     steps = jnp.asarray(n, jnp.int32)
     stats = {"num_steps": steps, "num_accepted_steps": steps, "num_rejected_steps": jnp.asarray(0, jnp.int32)}
     return ys, status, stats
+
+
+# kept as a traced program across processes with the persistent cache on (a cached
+# ``floodjax orbit --plot`` skips tracing it); otherwise ``eqx.filter_jit``
+_simulate_fused = persistent_filter_jit(_simulate_fused, "flow.simulate_fused")
 
 
 def simulate(
@@ -766,7 +771,10 @@ def simulate(
             raise TypeError(f"n_periods must be a number, got {type(n_periods).__name__}")
         if not (0 < n_periods < math.inf):
             raise ValueError(f"n_periods must be a finite number > 0, got {n_periods!r}")
-        period = float(forcing_period(model, params))
+        omega = model.forcing_frequency(params)
+        if omega is None:
+            forcing_period(model, params)  # ValueError: an autonomous model has no period
+        period = 2.0 * math.pi / float(omega)  # on the host: no XLA program to dispatch
         t1 = t0 + n_periods * period
     if t1 is not None and n_periods is None:
         check_time(t1, "t1", bounded=False)
@@ -778,10 +786,11 @@ def simulate(
         if not (isinstance(n_save, int) and n_save >= 2):
             raise ValueError(f"n_save must be an integer >= 2, got {n_save!r}")
         ts = np.linspace(t0f, t1f, n_save)
-    ts = jnp.asarray(ts, dtype=jnp.float64)
-    if ts.ndim != 1 or ts.size < 1:
+    ts = float64_array(ts)
+    host_ts = np.asarray(ts)  # checked on the host: no XLA programs dispatched op by op
+    if host_ts.ndim != 1 or host_ts.size < 1:
         raise ValueError("ts must be a non-empty 1-d array of times")
-    if not bool(jnp.all(jnp.diff(ts) >= 0)) or float(ts[0]) < t0f or float(ts[-1]) > t1f + 1e-12 * abs(t1f):
+    if not bool(np.all(np.diff(host_ts) >= 0)) or float(host_ts[0]) < t0f or float(host_ts[-1]) > t1f + 1e-12 * abs(t1f):
         raise ValueError("ts must be non-decreasing and lie in [t0, t1]")
     n_fixed = None
     if options.fixed:
@@ -793,7 +802,7 @@ def simulate(
     if fused_save and not dense and options.fused and model.fused_kernels:
         tab = options.tableau
     if tab is not None:
-        ys, status, stats = _simulate_fused(model, params, u0, jnp.float64(t0f), jnp.float64(t1f), n_save - 1,
+        ys, status, stats = _simulate_fused(model, params, u0, float64_array(t0f), float64_array(t1f), n_save - 1,
                                             n_fixed // (n_save - 1), tab, options.rolled)
         sol = None
     else:

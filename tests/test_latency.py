@@ -196,3 +196,74 @@ print(json.dumps(dict(err=float(np.max(np.abs(np.asarray(c(x)) - np.asarray(f(x)
     assert out.returncode == 0, out.stderr
     r = json.loads(out.stdout.strip().splitlines()[-1])
     assert r == {"err": 0.0, "off": True, "files": 0}
+
+
+def test_default_dopri8_tableau_copy_equals_diffrax():
+    """floodjax's own copy of the Dopri8 tableau (used by the fused kernels of the default
+    options, so that they run without importing diffrax) is diffrax's ``Dopri8`` tableau
+    bit for bit: every node, coefficient and weight compared with ``==`` (exact), and the
+    error order. A copy off by one rounding would change every default result."""
+    import diffrax
+
+    from floodjax.flow import DOPRI8_TABLEAU, explicit_tableau
+
+    ref = explicit_tableau(diffrax.Dopri8())
+    assert DOPRI8_TABLEAU == ref
+    assert fj.IntegratorOptions().tableau == ref
+    assert fj.IntegratorOptions(solver=diffrax.Tsit5()).tableau == explicit_tableau(diffrax.Tsit5())
+
+
+def test_integrator_options_defaults_resolve_to_diffrax_objects():
+    """The default solver and adjoint are held as None and resolved on first read: a
+    caller sees ``diffrax.Dopri8()`` and ``diffrax.ForwardMode()`` as before, options
+    spelt with the explicit defaults equal (and hash like) the plain defaults (so they
+    share compiled programs), ``replace`` keeps every field, and a solver or adjoint
+    that is not a diffrax object is refused with ``TypeError`` naming it."""
+    import diffrax
+    import pytest
+
+    d = fj.IntegratorOptions()
+    assert isinstance(d.solver, diffrax.Dopri8) and isinstance(d.adjoint, diffrax.ForwardMode)
+    e = fj.IntegratorOptions(solver=diffrax.Dopri8(), adjoint=diffrax.ForwardMode())
+    assert d == e and hash(d) == hash(e) and d.forward_mode
+    t = fj.IntegratorOptions(diffrax.Tsit5(), 1e-8, steps_per_period=20)
+    assert isinstance(t.solver, diffrax.Tsit5) and t.rtol == 1e-8 and t.steps_per_period == 20
+    r = t.replace(rtol=1e-9, adjoint=diffrax.RecursiveCheckpointAdjoint())
+    assert isinstance(r.solver, diffrax.Tsit5) and r.rtol == 1e-9 and r.steps_per_period == 20
+    assert isinstance(r.adjoint, diffrax.RecursiveCheckpointAdjoint) and not r.forward_mode
+    assert r.replace(solver=None).solver == diffrax.Dopri8()
+    with pytest.raises(TypeError, match="solver"):
+        fj.IntegratorOptions(solver="rk4")
+    with pytest.raises(TypeError, match="adjoint"):
+        fj.IntegratorOptions(adjoint="forward")
+    with pytest.raises(TypeError, match="no field"):
+        d.replace(tolerance=1e-3)
+
+
+def test_orbit_imports_neither_diffrax_nor_matplotlib_and_adaptive_runs_still_do(tmp_path):
+    """``floodjax orbit --plot ''`` (fixed Dopri8 steps through the fused kernels) runs
+    without importing diffrax, optimistix, lineax or matplotlib (about 0.9 s of a cached
+    run); afterwards, in the same process, an adaptive ``simulate`` with the default
+    options imports diffrax on demand and integrates x'' + x = 0 from (1, 0) to t = 2 to
+    1e-8 of cos/sin (the solver runs at rtol = atol = 1e-10). Exact checks of
+    ``sys.modules`` in the subprocess."""
+    code = (
+        "import sys, json\n"
+        "from floodjax.cli import main\n"
+        "rc = main(sys.argv[1:])\n"
+        "mods = sorted({m.split('.')[0] for m in sys.modules} & {'diffrax', 'optimistix', 'lineax', 'matplotlib'})\n"
+        "import numpy as np, floodjax as fj\n"
+        "m = fj.Duffing()\n"
+        "p = m.default_params().replace(delta=0.0, alpha=1.0, beta=0.0, gamma=0.0)\n"
+        "tr = fj.simulate(m, p, np.array([1.0, 0.0]), t1=2.0, n_save=5)\n"
+        "err = float(np.max(np.abs(np.asarray(tr.us) - np.stack([np.cos(tr.ts), -np.sin(tr.ts)], 1))))\n"
+        "print(json.dumps({'rc': rc, 'mods': mods, 'status': int(tr.status), 'err': err,\n"
+        "                  'diffrax_after': 'diffrax' in sys.modules}))\n"
+    )
+    env = dict(os.environ, FLOODJAX_CACHE_DIR=str(tmp_path / "cache"), MPLBACKEND="Agg")
+    out = subprocess.run([sys.executable, "-c", code, "orbit", "--warmup", "20", "--json", "--plot", ""],
+                         capture_output=True, text=True, timeout=300, env=env, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout.strip().splitlines()[-1])
+    assert res["rc"] == 0 and res["mods"] == []
+    assert res["status"] == fj.Status.SUCCESS and res["err"] < 1e-8 and res["diffrax_after"]

@@ -32,8 +32,21 @@ import jax.numpy as jnp
 import numpy as np
 
 
+def float64_array(x, dtype=np.float64):
+    """`x` as a JAX array of `dtype` (default float64), as ``jnp.asarray(x, dtype)``
+    gives it. A concrete real number or numpy array goes straight to the device: for
+    those ``jnp.asarray`` runs a conversion program, one XLA lowering per shape and
+    process (~5 ms each, in every command); the array is the same (not weak-typed,
+    uncommitted). JAX arrays and tracers go through ``jnp.asarray``."""
+    if isinstance(x, (float, int, np.floating, np.integer, np.ndarray)) and not isinstance(x, (bool, np.bool_)):
+        a = np.asarray(x)
+        if a.dtype.kind in "iuf":
+            return jax.device_put(a.astype(dtype))
+    return jnp.asarray(x, dtype=dtype)
+
+
 def _to_float64(x):
-    return jnp.asarray(x, dtype=jnp.float64)
+    return float64_array(x)
 
 
 def param_field(**kwargs):

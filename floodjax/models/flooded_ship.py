@@ -48,6 +48,7 @@ import math
 import warnings
 from typing import ClassVar, NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -523,7 +524,7 @@ def static_equilibria(params: FloodedShipParams | None = None, *, A0: float | No
         K = np.diag([k_phi, k_theta])
         stable = bool(k_phi > 0 and k_theta > 0)
         if float(p.rho) > 0:
-            M = np.asarray(model.mass_matrix(jnp.array([phi, 0.0, 0.0, 0.0]), p))
+            M = np.asarray(_mass_matrix_jit(np.array([phi, 0.0, 0.0, 0.0]), p))
             w2 = np.linalg.eigvals(np.linalg.solve(M, K))
         else:
             w2 = np.array([k_phi])
@@ -542,7 +543,14 @@ def static_equilibria(params: FloodedShipParams | None = None, *, A0: float | No
     return out
 
 
+@jax.jit
+def _mass_matrix_jit(u, p):
+    # one program rather than a dozen operations dispatched one by one (each a lowering
+    # of its own, ~5 ms apiece, in every command that starts from the rest state)
+    return FloodedShip().mass_matrix(u, p)
+
+
 def _static_heel_state(params) -> jnp.ndarray:
     eqs = [e for e in static_equilibria(params.replace(A1=0.0)) if e.stable]
     phi = max(eqs, key=lambda e: e.phi).phi if eqs else 0.0
-    return jnp.array([phi, 0.0, 0.0, 0.0])
+    return jax.device_put(np.array([phi, 0.0, 0.0, 0.0]))  # (jnp.array would dispatch a program)

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..compilation_cache import persistent_filter_jit
 from ..flow import DEFAULT_OPTIONS, IntegratorOptions, check_time
-from ..models.base import AbstractFlowModel
+from ..models.base import AbstractFlowModel, float64_array
 from ..poincare import MapFn, _check_n, _with_status, iterate, make_map, map_and_jacobian, resolve_period, validate_once
 from ..poincare import orbit as map_orbit
 from ..status import Status, raise_if_failed, status_message
@@ -309,7 +309,7 @@ _warmup_jit = persistent_filter_jit(_warmup, "periodic.newton.warmup")
 
 def _newton_arrays(tol, max_iter, max_step):
     """The Newton settings as arrays (traced by the compiled solver: no recompilation)."""
-    return jnp.asarray(tol, jnp.float64), jnp.asarray(max_iter, jnp.int32), jnp.asarray(max_step, jnp.float64)
+    return float64_array(tol), float64_array(max_iter, np.int32), float64_array(max_step)
 
 
 def _check_newton_args(tol, max_iter, max_step):
@@ -367,7 +367,7 @@ def find_periodic_orbit(
     validate_once(model, params)
     if not (isinstance(n_warmup, int) and n_warmup >= 0):
         raise ValueError(f"n_warmup must be an integer >= 0, got {n_warmup!r}")
-    t0a = jnp.asarray(t0, jnp.float64)
+    t0a = float64_array(t0)
     if n_warmup:
         warm, st = _warmup_jit(_MapBuilder(model, n_warmup, t0a, options), params, u_guess)
         if int(st) == Status.SUCCESS:
@@ -378,7 +378,7 @@ def find_periodic_orbit(
     if N > 1 and int(status) == Status.SUCCESS:
         pts = _orbit_points_jit(_MapBuilder(model, 1, t0a, options), params, u, N)
     elif N == 1:
-        pts = u[None]
+        pts = jax.device_put(np.asarray(u)[None])  # (u[None] would dispatch a program)
     orbit = PeriodicOrbit(
         state=u,
         multipliers=mu,

@@ -18,7 +18,7 @@ _LABELS = {
 
 
 def _series(traj, name, degrees):
-    y = np.asarray(traj[name])
+    y = np.asarray(traj.us)[..., traj.state_names.index(name)] if name in traj.state_names else np.asarray(traj[name])
     is_angle = name in _LABELS
     if degrees and is_angle:
         y = np.degrees(y)
