@@ -285,14 +285,14 @@ def explicit_tableau(solver) -> Optional[_Tableau]:
     return _Tableau(c, a, b, b_err, None if order is None else float(order))
 
 
-def _dopri8_tableau() -> _Tableau:
-    from . import _dopri8_tableau as d
-
-    return _Tableau(d.C, d.A, d.B, d.B_ERROR, d.ERROR_ORDER)
-
+from . import _tableaux  # noqa: E402  (after _Tableau)
 
 #: the default solver's tableau (diffrax's ``Dopri8``, floodjax's copy: no diffrax import)
-DOPRI8_TABLEAU = _dopri8_tableau()
+DOPRI8_TABLEAU = _Tableau(_tableaux.DOPRI8_C, _tableaux.DOPRI8_A, _tableaux.DOPRI8_B, _tableaux.DOPRI8_B_ERROR,
+                          _tableaux.DOPRI8_ERROR_ORDER)
+#: diffrax's ``Dopri5`` tableau (floodjax's copy: the fixed-step decay fits' default)
+DOPRI5_TABLEAU = _Tableau(_tableaux.DOPRI5_C, _tableaux.DOPRI5_A, _tableaux.DOPRI5_B, _tableaux.DOPRI5_B_ERROR,
+                          _tableaux.DOPRI5_ERROR_ORDER)
 
 
 def used_stages(tab: _Tableau) -> int:

@@ -198,17 +198,19 @@ print(json.dumps(dict(err=float(np.max(np.abs(np.asarray(c(x)) - np.asarray(f(x)
     assert r == {"err": 0.0, "off": True, "files": 0}
 
 
-def test_default_dopri8_tableau_copy_equals_diffrax():
-    """floodjax's own copy of the Dopri8 tableau (used by the fused kernels of the default
-    options, so that they run without importing diffrax) is diffrax's ``Dopri8`` tableau
-    bit for bit: every node, coefficient and weight compared with ``==`` (exact), and the
-    error order. A copy off by one rounding would change every default result."""
+def test_default_tableau_copies_equal_diffrax():
+    """floodjax's own copies of the Dopri8 and Dopri5 tableaux (used by the fused kernels of
+    the default options and of the fixed-step decay fits, so that they run without
+    importing diffrax) are diffrax's ``Dopri8`` and ``Dopri5`` tableaux bit for bit: every
+    node, coefficient and weight compared with ``==`` (exact), and the error orders. A
+    copy off by one rounding would change every default result."""
     import diffrax
 
-    from floodjax.flow import DOPRI8_TABLEAU, explicit_tableau
+    from floodjax.flow import DOPRI5_TABLEAU, DOPRI8_TABLEAU, explicit_tableau
 
     ref = explicit_tableau(diffrax.Dopri8())
     assert DOPRI8_TABLEAU == ref
+    assert DOPRI5_TABLEAU == explicit_tableau(diffrax.Dopri5())
     assert fj.IntegratorOptions().tableau == ref
     assert fj.IntegratorOptions(solver=diffrax.Tsit5()).tableau == explicit_tableau(diffrax.Tsit5())
 

@@ -52,7 +52,7 @@ import numpy as np
 
 from ..compilation_cache import persistent_filter_jit, stable_key
 from ..flow import IntegratorOptions, fixed_step_solve, integrate
-from ..models.base import AbstractFlowModel, AbstractMapModel, AbstractParams
+from ..models.base import AbstractFlowModel, AbstractMapModel, AbstractParams, float64_array
 from ..poincare import _with_status, iterate, make_map, resolve_period
 from ..status import Status
 
@@ -315,7 +315,7 @@ def iterate_map(system, params, u0, period: Optional[int] = None, *, n_iterates:
         N = 0
     else:
         N = resolve_period(period, None, "", "iterate_map")
-    u = jnp.asarray(u0, jnp.float64)
+    u = float64_array(u0)  # (jnp.asarray of a NumPy state would dispatch a program)
     if N == 0:
         return np.asarray(u), Status.SUCCESS
     text = stable_key(system.key)
@@ -323,13 +323,13 @@ def iterate_map(system, params, u0, period: Optional[int] = None, *, n_iterates:
         # a floodjax model with array parameters: the traced program persists across
         # processes (compilation_cache.persistent_filter_jit)
         _ITERATE_SYSTEMS.setdefault(text, system)
-        v, st = _iterate_persistent(u, params, jnp.asarray(N, jnp.int32), text)
+        v, st = _iterate_persistent(u, params, float64_array(N, np.int32), text)
         return np.asarray(v), Status(int(st))
     key = ("iterate", system.key)
     f = _ITERATE.get(key)
     if f is None:
         f = _ITERATE[key] = jax.jit(lambda u, params, n: iterate(system.base_for_programs, u, params, n))
-    v, st = f(u, params, jnp.asarray(N, jnp.int32))
+    v, st = f(u, params, float64_array(N, np.int32))
     return np.asarray(v), Status(int(st))
 
 

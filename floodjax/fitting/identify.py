@@ -55,11 +55,10 @@ import time as _time
 import warnings as _warnings
 from typing import Optional, Sequence
 
-import diffrax
 import jax.numpy as jnp
 import numpy as np
 
-from ..flow import explicit_tableau
+from ..flow import DOPRI5_TABLEAU, explicit_tableau
 from ..models.base import AbstractFlowModel, AbstractParams
 from ..models.flooded_ship import FloodedShip, static_equilibria
 from ..models.roll import RollModel
@@ -80,9 +79,9 @@ from .problem import Free, FreeCore, Problem, bucket, fit_program
 from .records import as_records
 from .result import DecayFit
 from .simulate import (
-    DEFAULT_TABLEAU_SOLVER,
     MAX_LAMBDA_H,
     _fixed_jit,
+    default_tableau_solver,
     free_decay_params,
     release_state,
     substeps_for,
@@ -824,7 +823,7 @@ def _problem(recs, models, plist, cl, free, p0, state_slots, channels, drift_ch,
     (the sub-step counts are also put into `arrays`, traced)."""
     R = len(recs)
     if opts.integrator == Integrator.FIXED:
-        tab = explicit_tableau(opts.solver if opts.solver is not None else DEFAULT_TABLEAU_SOLVER)
+        tab = DOPRI5_TABLEAU if opts.solver is None else explicit_tableau(opts.solver)
         if tab is None:
             raise ValueError("integrator FIXED needs an explicit Runge–Kutta solver")
         if opts.n_sub is None:
@@ -839,7 +838,7 @@ def _problem(recs, models, plist, cl, free, p0, state_slots, channels, drift_ch,
         adaptive_solver = None
     else:
         tab, subs = None, [0] * R
-        adaptive_solver = opts.solver if opts.solver is not None else diffrax.Dopri5()
+        adaptive_solver = opts.solver if opts.solver is not None else default_tableau_solver()
     prob = Problem(
         models=tuple(models),
         channels=tuple(channels),

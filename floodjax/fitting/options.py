@@ -10,12 +10,15 @@ from __future__ import annotations
 
 import enum
 import math
-from typing import Optional
+import sys
+from typing import TYPE_CHECKING, Optional
 
-import diffrax
 import equinox as eqx
 
 from ..solvers.least_squares import LevenbergMarquardtOptions
+
+if TYPE_CHECKING:  # diffrax is imported where a solve needs it (about 0.4 s of every command)
+    import diffrax
 
 
 class Integrator(str, enum.Enum):
@@ -166,7 +169,8 @@ class DecayFitOptions(eqx.Module):
     seed: int = 0
 
     def __check_init__(self):
-        if self.solver is not None and not isinstance(self.solver, diffrax.AbstractSolver):
+        dfx = sys.modules.get("diffrax")  # a diffrax solver exists only once diffrax is imported
+        if self.solver is not None and not (dfx is not None and isinstance(self.solver, dfx.AbstractSolver)):
             raise TypeError(f"solver must be a diffrax solver or None, got {type(self.solver).__name__}")
         ns = self.n_sub
         items = ns if isinstance(ns, tuple) else (ns,)

@@ -29,7 +29,6 @@ import math
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import optimistix as optx
 
 from ..solvers.least_squares import LevenbergMarquardtOptions, levenberg_marquardt
 from ..status import Status
@@ -152,6 +151,8 @@ def _fit_core(prob: Problem, arrays, y0, p0, scale):
         return _residuals(prob, values(prob, y, p0, scale), args)
 
     if prob.optimizer == Optimizer.OPTIMISTIX:
+        import optimistix as optx  # (imported where used: optimistix and lineax cost ~0.1 s)
+
         solver = optx.LevenbergMarquardt(rtol=prob.lm.rtol, atol=prob.lm.rtol)
         sol = optx.least_squares(fn, solver, y0, arrays, options={"jac": "fwd"}, max_steps=prob.lm.max_steps, throw=False)
         y = sol.value

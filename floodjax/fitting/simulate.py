@@ -23,13 +23,12 @@ from __future__ import annotations
 import math
 from typing import Optional
 
-import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..flow import IntegratorOptions, Trajectory, explicit_tableau, rk_step, solve_between
+from ..flow import DOPRI5_TABLEAU, IntegratorOptions, Trajectory, explicit_tableau, rk_step, solve_between
 from ..models.base import AbstractFlowModel, AbstractParams, params_are_concrete
 from ..status import Status
 from .records import DecayRecord, decay_record
@@ -39,7 +38,20 @@ from .records import DecayRecord, decay_record
 #: keeps the global error of a 60 s decay below 1e-5 of the amplitude (see docs/decay.md)
 MAX_LAMBDA_H = 0.2
 
-DEFAULT_TABLEAU_SOLVER = diffrax.Dopri5()
+
+
+def default_tableau_solver():
+    """``diffrax.Dopri5()``, the fixed-step fits' default Runge–Kutta method (diffrax is
+    imported on first use, not with the module: about 0.4 s of every command)."""
+    import diffrax
+
+    return diffrax.Dopri5()
+
+
+def __getattr__(name):  # ``DEFAULT_TABLEAU_SOLVER`` (former module constant), resolved on first use
+    if name == "DEFAULT_TABLEAU_SOLVER":
+        return default_tableau_solver()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def free_decay_params(params: AbstractParams) -> AbstractParams:
@@ -93,6 +105,8 @@ def adaptive_solve(model, params, y0, t0, ts, *, rtol: float, atol: float, solve
     """States at ``ts`` by ``diffrax.diffeqsolve`` (adaptive PID steps, ``ForwardMode``
     adjoint, through :func:`floodjax.flow.solve_between`); returns ``(ys, result)``. Pure
     and traceable."""
+    import diffrax
+
     opts = IntegratorOptions(
         solver=solver if solver is not None else diffrax.Dopri5(), rtol=rtol, atol=atol, max_steps=max_steps
     )
@@ -186,7 +200,7 @@ def simulate_decay(
         model.validate(params)
         model.check_state(u0)
     if method == "fixed":
-        tab = explicit_tableau(solver if solver is not None else DEFAULT_TABLEAU_SOLVER)
+        tab = DOPRI5_TABLEAU if solver is None else explicit_tableau(solver)
         if tab is None:
             raise ValueError(f"method='fixed' needs an explicit Runge–Kutta solver, got {type(solver).__name__}")
         if n_sub is None:
@@ -199,7 +213,8 @@ def simulate_decay(
     elif method == "adaptive":
         IntegratorOptions(rtol=rtol, atol=atol, max_steps=max_steps)  # checks the values
         ys, status = _adaptive_jit(
-            model, params, u0, t0, jnp.asarray(ts), rtol, atol, solver if solver is not None else diffrax.Dopri8(), max_steps
+            model, params, u0, t0, jnp.asarray(ts), rtol, atol, solver if solver is not None else IntegratorOptions().solver,
+            max_steps,
         )
         stats = {}
     else:

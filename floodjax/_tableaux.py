@@ -1,16 +1,21 @@
-"""The Butcher tableau of the 8(7) Dormand–Prince pair (``Dopri8``), floodjax's default solver.
+"""Butcher tableaux of floodjax's default Runge–Kutta methods, as diffrax holds them.
 
-The method is RK8(7)13M of Prince & Dormand (1981), "High order embedded Runge–Kutta
-formulae", J. Comput. Appl. Math. 7, 67–75. The numbers are the float64 values diffrax's
-``Dopri8`` holds (diffrax 0.7.2; its tableau has 14 stages, the 14th with zero weights in
-both the solution and the error estimate). floodjax keeps this copy so that the fused
-Runge–Kutta kernels of the default :class:`~floodjax.flow.IntegratorOptions` run without
-importing diffrax (about 0.4 s of every command): ``tests/test_latency.py`` checks it
-equals diffrax's tableau bit for bit, and diffrax is imported as soon as a solve needs
+- ``DOPRI8_*``: the 8(7) Dormand–Prince pair RK8(7)13M of Prince & Dormand (1981), "High
+  order embedded Runge–Kutta formulae", J. Comput. Appl. Math. 7, 67–75: the default of
+  :class:`~floodjax.flow.IntegratorOptions` (diffrax's ``Dopri8``; its tableau has 14
+  stages, the 14th with zero weights in both the solution and the error estimate);
+- ``DOPRI5_*``: the 5(4) pair of Dormand & Prince (1980), "A family of embedded Runge–Kutta
+  formulae", J. Comput. Appl. Math. 6, 19–26: the default of the fixed-step decay fits
+  (diffrax's ``Dopri5``).
+
+The numbers are the float64 values diffrax 0.7.2 holds. floodjax keeps this copy so that
+the fused Runge–Kutta kernels of the default options run without importing diffrax
+(about 0.4 s of every command): ``tests/test_latency.py`` checks both equal diffrax's
+tableaux bit for bit, and diffrax is imported as soon as a solve needs
 ``diffrax.diffeqsolve`` or a caller reads ``IntegratorOptions().solver``."""
 
-#: nodes c_i (c_1 = 0)
-C = (
+#: Dopri8: nodes c_i (c_1 = 0)
+DOPRI8_C = (
     0.0,
     0.05555555555555555,
     0.08333333333333333,
@@ -26,8 +31,8 @@ C = (
     1.0,
     1.0,
 )
-#: the strictly lower triangle of a_ij, row by row (rows 2..s)
-A = (
+#: Dopri8: the strictly lower triangle of a_ij, row by row (rows 2..s)
+DOPRI8_A = (
     (0.05555555555555555,),
     (0.020833333333333332, 0.0625),
     (0.03125, 0.0, 0.09375),
@@ -111,8 +116,8 @@ A = (
         0.25,
     ),
 )
-#: the 8th-order solution weights b_i
-B = (
+#: Dopri8: the 8th-order solution weights b_i
+DOPRI8_B = (
     0.041747491141530244,
     0.0,
     0.0,
@@ -128,8 +133,8 @@ B = (
     0.25,
     0.0,
 )
-#: the weights of the embedded error estimate (diffrax's ``b_error``)
-B_ERROR = (
+#: Dopri8: the weights of the embedded error estimate (diffrax's ``b_error``)
+DOPRI8_B_ERROR = (
     0.012194277465176744,
     0.0,
     0.0,
@@ -145,5 +150,39 @@ B_ERROR = (
     0.25,
     0.0,
 )
-#: the order of the error estimate (for the step-size controller)
-ERROR_ORDER = 8.0
+#: Dopri8: the order of the error estimate (for the step-size controller)
+DOPRI8_ERROR_ORDER = 8.0
+
+#: Dopri5: nodes c_i (c_1 = 0)
+DOPRI5_C = (0.0, 0.2, 0.3, 0.8, 0.8888888888888888, 1.0, 1.0)
+#: Dopri5: the strictly lower triangle of a_ij, row by row
+DOPRI5_A = (
+    (0.2,),
+    (0.075, 0.225),
+    (0.9777777777777777, -3.7333333333333334, 3.5555555555555554),
+    (2.9525986892242035, -11.595793324188385, 9.822892851699436, -0.2908093278463649),
+    (2.8462752525252526, -10.757575757575758, 8.906422717743473, 0.2784090909090909, -0.2735313036020583),
+    (0.09114583333333333, 0.0, 0.44923629829290207, 0.6510416666666666, -0.322376179245283, 0.13095238095238096),
+)
+#: Dopri5: the 5th-order solution weights b_i
+DOPRI5_B = (
+    0.09114583333333333,
+    0.0,
+    0.44923629829290207,
+    0.6510416666666666,
+    -0.322376179245283,
+    0.13095238095238096,
+    0.0,
+)
+#: Dopri5: the weights of the embedded error estimate (diffrax's ``b_error``)
+DOPRI5_B_ERROR = (
+    0.0008217592592592582,
+    0.0,
+    -0.002835180193670739,
+    0.024652777777777746,
+    -0.03390919811320753,
+    0.02793650793650794,
+    -0.016666666666666666,
+)
+#: Dopri5: the order of the error estimate
+DOPRI5_ERROR_ORDER = 5.0
