@@ -15,6 +15,11 @@ The commands are those of the README:
 - ``curves``: the fold and torus curves in (Ω, A1) of Fig. 11b;
 - ``fit-decay`` on the KVLCC2 roll-decay record of the test data.
 
+``--imports`` runs each command once more, cached, under ``python -X importtime`` and prints
+what its imports cost (cumulative microseconds of the libraries a command can pay for:
+JAX and ml_dtypes, equinox, diffrax, optimistix, lineax, scipy.linalg, matplotlib, and
+floodjax's own modules): the split of a cached run between imports and work.
+
 ``--src DIR`` runs the floodjax of another checkout (e.g. ``--src /work/main`` for the
 "before" figures of a change) with the same interpreter. The cache directory is passed as
 ``FLOODJAX_CACHE_DIR`` (honoured by every floodjax version with a cache).
@@ -74,10 +79,35 @@ def run_once(argv, env, log, cwd):
     return dict(rc=p.returncode, wall=wall, cpu=cpu)
 
 
+#: libraries whose import a command may pay for (``--imports``)
+HEAVY = ("jax", "ml_dtypes", "equinox", "diffrax", "optimistix", "lineax", "scipy.linalg", "matplotlib", "floodjax")
+
+
+def import_costs(argv, env, cwd) -> dict:
+    """Cumulative import time [s] of each library of :data:`HEAVY` in one run of the
+    command (``-X importtime``; 0 when not imported). The figures nest (ml_dtypes is part
+    of jax's, diffrax's includes equinox's when diffrax comes first)."""
+    p = subprocess.run([sys.executable, "-X", "importtime", "-m", "floodjax", *argv], env=env,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=cwd)
+    out = dict.fromkeys(HEAVY, 0.0)
+    for line in p.stderr.splitlines():
+        if not line.startswith("import time:") or "|" not in line:
+            continue
+        _, cum, name = line.split("|")
+        mod = name.strip()
+        if mod in out and out[mod] == 0.0:
+            try:
+                out[mod] = int(cum) * 1e-6
+            except ValueError:
+                pass
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--only", nargs="*", default=None, help="command names (default: all)")
     ap.add_argument("--repeat", type=int, default=1, help="cached runs per command (default 1)")
+    ap.add_argument("--imports", action="store_true", help="also print each command's import costs (cached run)")
     ap.add_argument("--src", type=Path, default=ROOT, help="floodjax checkout to run (default: this one)")
     ap.add_argument("--json", type=Path, default=None, help="write the results here")
     ap.add_argument("--log", type=Path, default=None, help="the commands' output (default: a temporary file)")
@@ -110,6 +140,11 @@ def main(argv=None) -> int:
                   f"{c['wall']:6.2f} s wall {c['cpu']:6.2f} s cpu (best of {len(cached)})"
                   + ("" if cold["rc"] == 0 and all(r["rc"] == 0 for r in cached) else "  [nonzero exit: see log]"),
                   flush=True)
+            if args.imports and n not in ("help", "version"):
+                costs = import_costs(cmds[n], env, out)
+                results[n]["imports"] = costs
+                print(" " * 12 + "imports (cached run, cumulative s): "
+                      + ", ".join(f"{k} {v:.2f}" for k, v in costs.items() if v > 0), flush=True)
     load1 = os.getloadavg()
     print(f"load average before {load0[0]:.2f}, after {load1[0]:.2f} (1 min); {os.cpu_count()} CPUs; "
           f"src {src}; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; log {log_path}")

@@ -143,6 +143,27 @@ def start_state(model, params, system, args, period):
     return guess
 
 
+def _prefetch_location_program(system, params, name, second, opts) -> None:
+    """Start compiling the program that locates special points (the extended system of
+    :func:`~floodjax.continuation.continue_branch`, the same one it would prefetch) in the
+    background now, before the start settles: a cold run then overlaps that compilation
+    with the settling's and the branch program's instead of starting it after the
+    settling. A name the codec does not know is left to ``continue_branch`` to report."""
+    if not (opts.detect and opts.locate):
+        return
+    from ...continuation.programs import programs_for
+    from ...continuation.system import ParamCodec
+
+    codec = ParamCodec(params)
+    try:
+        idx = codec.index(name)
+        idx2 = codec.dummy if second is None else codec.index(second)
+    except (TypeError, ValueError):
+        return
+    if idx2 != idx:
+        programs_for(system, codec).prefetch_ext(idx, idx2)
+
+
 def run(args) -> int:
     from ...continuation import ContinuationOptions, continue_branch
 
@@ -188,6 +209,8 @@ def run(args) -> int:
     # with the half-period map Q, the (asymmetric) period-N solutions are fixed points of Q^(2N)
     n_iter = 2 * period if symmetric else period
     quiet = args.json
+    second = _option(args, cfg, "second_param")
+    _prefetch_location_program(system, params, name, second, opts)
     progress(f"settling the start at {name} = {float(start):g} ...", quiet=quiet)
     u0 = start_state(model, params, system, args, n_iter)
     progress(f"continuing the period-{period} solution in {name} over [{rng[0]:g}, {rng[1]:g}] "
@@ -201,7 +224,7 @@ def run(args) -> int:
         period=n_iter,
         options=opts,
         direction=_option(args, cfg, "direction", default="both"),
-        second_parameter=_option(args, cfg, "second_param"),
+        second_parameter=second,
         progress=(None if quiet else lambda m: progress(m)),
     )
     out_path = None
