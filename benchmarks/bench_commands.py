@@ -18,7 +18,7 @@ The commands are those of the README:
 ``--imports`` runs each command once more, cached, under ``python -X importtime`` and prints
 what its imports cost (cumulative microseconds of the libraries a command can pay for:
 JAX and ml_dtypes, equinox, diffrax, optimistix, lineax, scipy.linalg, matplotlib, and
-floodjax's own modules): the split of a cached run between imports and work.
+floodjax's own packages): the split of a cached run between imports and work.
 
 ``--src DIR`` runs the floodjax of another checkout (e.g. ``--src /work/main`` for the
 "before" figures of a change) with the same interpreter. The cache directory is passed as
@@ -80,7 +80,8 @@ def run_once(argv, env, log, cwd):
 
 
 #: libraries whose import a command may pay for (``--imports``)
-HEAVY = ("jax", "ml_dtypes", "equinox", "diffrax", "optimistix", "lineax", "scipy.linalg", "matplotlib", "floodjax")
+HEAVY = ("jax", "ml_dtypes", "equinox", "diffrax", "optimistix", "lineax", "scipy.linalg", "matplotlib.pyplot",
+         "matplotlib.figure", "floodjax.cli", "floodjax.periodic", "floodjax.continuation", "floodjax.fitting")
 
 
 def import_costs(argv, env, cwd) -> dict:
