@@ -269,3 +269,32 @@ def test_orbit_imports_neither_diffrax_nor_matplotlib_and_adaptive_runs_still_do
     res = json.loads(out.stdout.strip().splitlines()[-1])
     assert res["rc"] == 0 and res["mods"] == []
     assert res["status"] == fj.Status.SUCCESS and res["err"] < 1e-8 and res["diffrax_after"]
+
+
+def test_float64_array_equals_jnp_asarray_without_dispatching_programs():
+    """``float64_array`` (the parameter converter and the commands' scalar arguments)
+    gives exactly what ``jnp.asarray(x, dtype)`` gives — value, dtype, weak type,
+    uncommitted placement — for Python and NumPy numbers and arrays, JAX arrays, bools
+    and tracers, but puts a concrete number on the device without lowering a program
+    (counted at ``pxla.lower_sharding_computation``: exact; shapes no other test uses, for
+    which ``jnp.asarray`` lowers a conversion program)."""
+    import jax
+    from jax._src.interpreters import pxla
+
+    from floodjax.models.base import float64_array
+
+    cases = [(0.37, np.float64), (3, np.float64), (np.float32(1.5), np.float64), (np.arange(3), np.float64),
+             (np.int64(7), np.int32), (True, np.float64), (jnp.arange(2.0), np.float64)]
+    for x, dt in cases:
+        a, b = float64_array(x, dt), jnp.asarray(x, dtype=dt)
+        assert a.dtype == b.dtype and a.shape == b.shape and a.weak_type == b.weak_type
+        assert a.committed == b.committed and np.array_equal(np.asarray(a), np.asarray(b))
+    assert float(jax.jit(lambda t: float64_array(t) * 2)(1.25)) == 2.5
+    lowered = []
+    orig = pxla.lower_sharding_computation
+    pxla.lower_sharding_computation = lambda *a, **k: lowered.append(1) or orig(*a, **k)
+    try:
+        float64_array(0.123456), float64_array(np.linspace(0, 1, 17)), float64_array(np.ones((3, 19)), np.int32)
+    finally:
+        pxla.lower_sharding_computation = orig
+    assert lowered == []
