@@ -196,3 +196,105 @@ print(json.dumps(dict(err=float(np.max(np.abs(np.asarray(c(x)) - np.asarray(f(x)
     assert out.returncode == 0, out.stderr
     r = json.loads(out.stdout.strip().splitlines()[-1])
     assert r == {"err": 0.0, "off": True, "files": 0}
+
+
+def test_default_tableau_copies_equal_diffrax():
+    """floodjax's own copies of the Dopri8 and Dopri5 tableaux (used by the fused kernels of
+    the default options and of the fixed-step decay fits, so that they run without
+    importing diffrax) are diffrax's ``Dopri8`` and ``Dopri5`` tableaux bit for bit: every
+    node, coefficient and weight compared with ``==`` (exact), and the error orders. A
+    copy off by one rounding would change every default result."""
+    import diffrax
+
+    from floodjax.flow import DOPRI5_TABLEAU, DOPRI8_TABLEAU, explicit_tableau
+
+    ref = explicit_tableau(diffrax.Dopri8())
+    assert DOPRI8_TABLEAU == ref
+    assert DOPRI5_TABLEAU == explicit_tableau(diffrax.Dopri5())
+    assert fj.IntegratorOptions().tableau == ref
+    assert fj.IntegratorOptions(solver=diffrax.Tsit5()).tableau == explicit_tableau(diffrax.Tsit5())
+
+
+def test_integrator_options_defaults_resolve_to_diffrax_objects():
+    """The default solver and adjoint are held as None and resolved on first read: a
+    caller sees ``diffrax.Dopri8()`` and ``diffrax.ForwardMode()`` as before, options
+    spelt with the explicit defaults equal (and hash like) the plain defaults (so they
+    share compiled programs), ``replace`` keeps every field, and a solver or adjoint
+    that is not a diffrax object is refused with ``TypeError`` naming it."""
+    import diffrax
+    import pytest
+
+    d = fj.IntegratorOptions()
+    assert isinstance(d.solver, diffrax.Dopri8) and isinstance(d.adjoint, diffrax.ForwardMode)
+    e = fj.IntegratorOptions(solver=diffrax.Dopri8(), adjoint=diffrax.ForwardMode())
+    assert d == e and hash(d) == hash(e) and d.forward_mode
+    t = fj.IntegratorOptions(diffrax.Tsit5(), 1e-8, steps_per_period=20)
+    assert isinstance(t.solver, diffrax.Tsit5) and t.rtol == 1e-8 and t.steps_per_period == 20
+    r = t.replace(rtol=1e-9, adjoint=diffrax.RecursiveCheckpointAdjoint())
+    assert isinstance(r.solver, diffrax.Tsit5) and r.rtol == 1e-9 and r.steps_per_period == 20
+    assert isinstance(r.adjoint, diffrax.RecursiveCheckpointAdjoint) and not r.forward_mode
+    assert r.replace(solver=None).solver == diffrax.Dopri8()
+    with pytest.raises(TypeError, match="solver"):
+        fj.IntegratorOptions(solver="rk4")
+    with pytest.raises(TypeError, match="adjoint"):
+        fj.IntegratorOptions(adjoint="forward")
+    with pytest.raises(TypeError, match="no field"):
+        d.replace(tolerance=1e-3)
+
+
+def test_orbit_imports_neither_diffrax_nor_matplotlib_and_adaptive_runs_still_do(tmp_path):
+    """``floodjax orbit --plot ''`` (fixed Dopri8 steps through the fused kernels) runs
+    without importing diffrax, optimistix, lineax or matplotlib (about 0.9 s of a cached
+    run); afterwards, in the same process, an adaptive ``simulate`` with the default
+    options imports diffrax on demand and integrates x'' + x = 0 from (1, 0) to t = 2 to
+    1e-8 of cos/sin (the solver runs at rtol = atol = 1e-10). Exact checks of
+    ``sys.modules`` in the subprocess."""
+    code = (
+        "import sys, json\n"
+        "from floodjax.cli import main\n"
+        "rc = main(sys.argv[1:])\n"
+        "mods = sorted({m.split('.')[0] for m in sys.modules} & {'diffrax', 'optimistix', 'lineax', 'matplotlib'})\n"
+        "import numpy as np, floodjax as fj\n"
+        "m = fj.Duffing()\n"
+        "p = m.default_params().replace(delta=0.0, alpha=1.0, beta=0.0, gamma=0.0)\n"
+        "tr = fj.simulate(m, p, np.array([1.0, 0.0]), t1=2.0, n_save=5)\n"
+        "err = float(np.max(np.abs(np.asarray(tr.us) - np.stack([np.cos(tr.ts), -np.sin(tr.ts)], 1))))\n"
+        "print(json.dumps({'rc': rc, 'mods': mods, 'status': int(tr.status), 'err': err,\n"
+        "                  'diffrax_after': 'diffrax' in sys.modules}))\n"
+    )
+    env = dict(os.environ, FLOODJAX_CACHE_DIR=str(tmp_path / "cache"), MPLBACKEND="Agg")
+    out = subprocess.run([sys.executable, "-c", code, "orbit", "--warmup", "20", "--json", "--plot", ""],
+                         capture_output=True, text=True, timeout=300, env=env, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout.strip().splitlines()[-1])
+    assert res["rc"] == 0 and res["mods"] == []
+    assert res["status"] == fj.Status.SUCCESS and res["err"] < 1e-8 and res["diffrax_after"]
+
+
+def test_float64_array_equals_jnp_asarray_without_dispatching_programs():
+    """``float64_array`` (the parameter converter and the commands' scalar arguments)
+    gives exactly what ``jnp.asarray(x, dtype)`` gives — value, dtype, weak type,
+    uncommitted placement — for Python and NumPy numbers and arrays, JAX arrays, bools
+    and tracers, but puts a concrete number on the device without lowering a program
+    (counted at ``pxla.lower_sharding_computation``: exact; shapes no other test uses, for
+    which ``jnp.asarray`` lowers a conversion program)."""
+    import jax
+    from jax._src.interpreters import pxla
+
+    from floodjax.models.base import float64_array
+
+    cases = [(0.37, np.float64), (3, np.float64), (np.float32(1.5), np.float64), (np.arange(3), np.float64),
+             (np.int64(7), np.int32), (True, np.float64), (jnp.arange(2.0), np.float64)]
+    for x, dt in cases:
+        a, b = float64_array(x, dt), jnp.asarray(x, dtype=dt)
+        assert a.dtype == b.dtype and a.shape == b.shape and a.weak_type == b.weak_type
+        assert a.committed == b.committed and np.array_equal(np.asarray(a), np.asarray(b))
+    assert float(jax.jit(lambda t: float64_array(t) * 2)(1.25)) == 2.5
+    lowered = []
+    orig = pxla.lower_sharding_computation
+    pxla.lower_sharding_computation = lambda *a, **k: lowered.append(1) or orig(*a, **k)
+    try:
+        float64_array(0.123456), float64_array(np.linspace(0, 1, 17)), float64_array(np.ones((3, 19)), np.int32)
+    finally:
+        pxla.lower_sharding_computation = orig
+    assert lowered == []
