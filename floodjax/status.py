@@ -43,6 +43,12 @@ class Status(enum.IntEnum):
     #: a calibration target (a located bifurcation point, a curve tip, ...) does not exist
     #: at the parameters, or disappeared along the way (e.g. two folds annihilated at a cusp)
     TARGET_LOST = 11
+    #: a fixed-step integration failed because the motion left the model's range of
+    #: validity (``model.validity_range(params)``; e.g. the box ship's deck immersion or
+    #: |χ| ≥ 80°: a capsize), where the model's field is undefined; the same period
+    #: integrated again with finer steps leaves it too (see
+    #: :func:`floodjax.lyapunov.failures.classify_lane_failures`)
+    LEFT_VALIDITY_RANGE = 12
 
 
 _MESSAGES = {
@@ -58,6 +64,8 @@ _MESSAGES = {
     Status.NOT_COMPUTED: "not computed",
     Status.OUTSIDE_VALIDITY: "the result lies outside the model's range of validity (see model.validity_range)",
     Status.TARGET_LOST: "a calibration target could not be found or disappeared (e.g. two folds annihilated at a cusp)",
+    Status.LEFT_VALIDITY_RANGE: "the motion left the model's range of validity (e.g. capsize; see model.validity_range), "
+                                "where the model is undefined; no integrator setting fixes it",
 }
 
 #: statuses that mark a normal end rather than a failure

@@ -11,7 +11,7 @@ tangent basis is re-orthonormalised once per period by
 from __future__ import annotations
 
 import time
-from typing import Optional
+from typing import Callable, Optional
 
 import jax
 import jax.numpy as jnp
@@ -21,6 +21,7 @@ from jaxtyping import ArrayLike
 
 from ..models.base import AbstractFlowModel, AbstractParams, as_real_array, params_are_concrete
 from ..status import Status, raise_if_failed
+from .failures import classify_lane_failures
 from .lanes import LaneIntegrator, batch_size, lane_integrator_from_options
 from .options import LyapunovOptions, history_blocks
 from .qr import reorthonormalize
@@ -35,21 +36,24 @@ def flow_spectrum_lanes(system: LaneIntegrator, params, u0, *, k: int, n_transie
 
     `params` leaves () or (B,), `u0` (n, B). Returns a dict with ``exponents`` (k, B),
     ``history`` (H, k, B), ``history_periods`` (H,), ``state`` (n, B), ``status`` (B,),
-    ``interval`` () or (B,) and, with `divergence`, ``mean_divergence`` (B,).
+    ``interval`` () or (B,), with `divergence` ``mean_divergence`` (B,), and
+    ``failure``: where failed lanes failed (:meth:`LaneIntegrator.locate_failures`; the
+    reason is decided on the host by
+    :func:`~floodjax.lyapunov.failures.classify_lane_failures`).
     """
     n, B = u0.shape
     tau, h = system.period_and_step(params)
     forcing = system.forcing(params, u0)
-    u = system.run(params, u0, n_transient, forcing)
+    u, fail = system.run_tracked(params, u0, n_transient, system.no_failures(u0), 0, forcing)
     field = system.tangent_field(params, h, k, divergence, forcing)
     Q0 = jnp.broadcast_to(jnp.eye(n, k, dtype=u.dtype)[:, :, None], (n, k, B))
 
-    def one_period(u, Q, d):
+    def one_period(u, Q, d, fail, m):
         y = (u, Q, d) if divergence else (u, Q)
         y = system.advance(field, y, params, h, forcing)
-        u1 = system.guard(y[0])
+        u1, fail = system.track(fail, m, u, y[0])
         Q1, logr = reorthonormalize(y[1])
-        return u1, Q1, logr, (y[2] if divergence else None)
+        return u1, Q1, logr, (y[2] if divergence else None), fail
 
     zeros_d = jnp.zeros((B,), u.dtype) if divergence else None
     H, L, rem = history_blocks(n_average, history_points)
@@ -58,22 +62,22 @@ def flow_spectrum_lanes(system: LaneIntegrator, params, u0, *, k: int, n_transie
     # tangent step): the log R_ii are summed from period n_align on, and the running sum
     # is written to the history buffer at the checkpoints rem + L, rem + 2L, ...
     def body(carry, m):
-        u, Q, acc, d, hist = carry
+        u, Q, acc, d, hist, fail = carry
         navg = m - n_align + 1  # periods averaged once this one is done
         d_in = jnp.where(navg == 1, 0.0, d) if divergence else None
-        u, Q, logr, d = one_period(u, Q, d_in)
+        u, Q, logr, d, fail = one_period(u, Q, d_in, fail, m + n_transient)
         acc = acc + jnp.where(navg >= 1, logr, 0.0)
         is_ck = (navg > rem) & ((navg - rem) % L == 0)
         idx = jnp.clip((navg - rem) // L - 1, 0, H - 1)
         old = jax.lax.dynamic_index_in_dim(hist, idx, 0, keepdims=False)
         hist = jax.lax.dynamic_update_index_in_dim(hist, jnp.where(is_ck, acc, old), idx, 0)
-        return (u, Q, acc, d, hist), None
+        return (u, Q, acc, d, hist, fail), None
 
     acc0 = jnp.zeros((k, B), u.dtype)
     hist0 = jnp.zeros((H, k, B), u.dtype)
-    carry = (u, Q0, acc0, zeros_d, hist0)
+    carry = (u, Q0, acc0, zeros_d, hist0, fail)
     carry, _ = jax.lax.scan(body, carry, jnp.arange(n_align + n_average))
-    u, Q, acc, d, accs = carry
+    u, Q, acc, d, accs, fail = carry
     periods = rem + L * jnp.arange(1, H + 1, dtype=jnp.float64)
     tau_b = jnp.broadcast_to(tau, (B,))
     history = accs / (periods[:, None, None] * tau_b[None, None, :])
@@ -87,7 +91,8 @@ def flow_spectrum_lanes(system: LaneIntegrator, params, u0, *, k: int, n_transie
     status = jnp.where(finite, Status.SUCCESS, Status.NONFINITE).astype(jnp.int32)
     exps = jnp.where(finite, exps, jnp.nan)
     history = jnp.where(finite, history, jnp.nan)
-    out = dict(exponents=exps, history=history, history_periods=periods, state=u, status=status, interval=tau)
+    out = dict(exponents=exps, history=history, history_periods=periods, state=u, status=status, interval=tau,
+               failure=system.locate_failures(params, fail))
     if divergence:
         out["mean_divergence"] = jnp.where(finite, d / (n_average * tau_b), jnp.nan)
     return out
@@ -102,6 +107,7 @@ def _spectrum_jit(system, params, u0, k, n_transient, n_align, n_average, histor
     # lanes-last kernel output -> points-first arrays
     for name in ("exponents", "history", "state"):
         out[name] = jnp.moveaxis(out[name], -1, 0)
+    out["failure"] = {k: jnp.moveaxis(v, -1, 0) for k, v in out["failure"].items()}
     out["interval"] = jnp.broadcast_to(out["interval"], out["status"].shape)
     return out
 
@@ -195,21 +201,36 @@ def lyapunov_spectrum(
         "n_points": Bn,
         "n_periods": options.n_periods,
         "n_steps": options.n_periods * options.steps_per_period,
+        "steps_per_period": options.steps_per_period,
     }
+    out = jax.tree_util.tree_map(np.asarray, out)
+    out.update(classify_lane_failures(model, point_params(pb, batched), out["status"], out["failure"]))
     res = _to_result(out, model, batched, stats)
     if throw and not batched:
         raise_if_failed(res.status, f"lyapunov_spectrum({type(model).__name__})")
     return res
 
 
+def point_params(params, batched: bool) -> Callable[[int], AbstractParams]:
+    """params_of(i): the parameters of point i of a (possibly) batched set (leaves () or
+    (B,))."""
+    if not batched:
+        return lambda i: params
+    return lambda i: jax.tree_util.tree_map(lambda x: x if np.ndim(x) == 0 else np.asarray(x)[i], params)
+
+
 def _to_result(out, model, batched: bool, stats: dict) -> LyapunovSpectrum:
     ex, hist, st, status, tau = out["exponents"], out["history"], out["state"], out["status"], out["interval"]
     md = out.get("mean_divergence")
+    fail = {k: out[k] for k in ("failure_reason", "failure_period", "failure_time", "failure_state")}
     units = "1/s" if model.forcing_frequency(model.default_params()) is not None else "1/time"
     if not batched:
         ex, hist, st, status, tau = ex[0], hist[0], st[0], status[0], tau[0]
         md = None if md is None else md[0]
+        # a healthy point has no failure fields
+        fail = {k: (v[0] if int(fail["failure_period"][0]) >= 0 else None) for k, v in fail.items()}
     return LyapunovSpectrum(
+        **fail,
         exponents=ex,
         history=hist,
         history_periods=out["history_periods"],

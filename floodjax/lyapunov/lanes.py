@@ -17,7 +17,15 @@ time-dependent part of a forced field can be tabulated once per phase of the ste
 from the jaxpr splitter (:mod:`floodjax.lyapunov.timesplit`).
 
 **Failures.** :meth:`LaneIntegrator.guard` freezes a lane whose state is non-finite or
-beyond `max_abs` at NaN; it stays NaN, the other lanes are not affected.
+beyond `max_abs` at NaN; it stays NaN, the other lanes are not affected. The tracked
+variants (:meth:`LaneIntegrator.track`, :meth:`LaneIntegrator.run_tracked`) also keep,
+per lane and at period granularity (a few selects per period, nothing per step), the
+period in which the lane failed and its state at the start of that period
+(:class:`LaneFailures`); :meth:`LaneIntegrator.locate_failures` then integrates that
+period again, once, step by step at the same step and at `refine` times finer steps,
+to say where (time, last valid state) and whether finer steps fail too; the reason is
+decided on the host from the model's validity range
+(:func:`floodjax.lyapunov.failures.classify_lane_failures`).
 """
 
 from __future__ import annotations
@@ -35,7 +43,16 @@ from ..models.base import AbstractFlowModel
 from .options import ForcingTable, LyapunovOptions
 from .timesplit import jaxpr_forcing
 
-__all__ = ["LaneIntegrator", "make_lane_integrator", "lane_integrator_from_options", "param_axes", "batch_size"]
+__all__ = ["LaneIntegrator", "LaneFailures", "make_lane_integrator", "lane_integrator_from_options", "param_axes",
+           "batch_size"]
+
+#: how many times finer the steps of :meth:`LaneIntegrator.locate_failures`' second pass
+#: are (chosen: the fixed-step blow-ups of the box ship at its section change disappear
+#: at 1/2–1/3 of the scans' step, see STEP_SLOSH_PRODUCT_CROSSING in models/box_ship.py)
+REFINE_FACTOR = 4
+#: forcing periods the finer pass integrates from the start of the failed period
+#: (chosen: finer steps can delay a genuine capsize into the next period)
+REFINE_PERIODS = 2
 
 
 def _tmap(f, *trees):
@@ -70,6 +87,18 @@ class _Forcing(NamedTuple):
     values: Any
     consts: list
     field: Callable
+
+
+class LaneFailures(NamedTuple):
+    """Per-lane failure record of a tracked lane integration (traceable; a pytree).
+
+    **Fields**: `period` (B,) int32: the period (0-based, counted from the start of the
+    integration, transient included) in which the lane first became non-finite or
+    beyond `max_abs`, −1 for a healthy lane; `start` (n, B): the lane's state at the start
+    of that period (the last valid period-boundary state; NaN for a healthy lane)."""
+
+    period: jnp.ndarray
+    start: jnp.ndarray
 
 
 class LaneIntegrator(eqx.Module):
@@ -240,6 +269,133 @@ class LaneIntegrator(eqx.Module):
         """NaN for lanes that are non-finite or beyond `max_abs` (they stay NaN)."""
         bad = ~jnp.all(jnp.isfinite(u) & (jnp.abs(u) <= self.max_abs), axis=0)
         return jnp.where(bad, jnp.nan, u)
+
+    # ---------------------------------------------------------------- failure tracking
+    @staticmethod
+    def no_failures(u) -> LaneFailures:
+        """An empty :class:`LaneFailures` for lanes `u` (n, B)."""
+        return LaneFailures(jnp.full(u.shape[-1:], -1, jnp.int32), jnp.full_like(u, jnp.nan))
+
+    def track(self, fail: LaneFailures, m, u_prev, u_new, ok=None):
+        """:meth:`guard` of `u_new`, the state after period `m` (a traced integer) that
+        started at `u_prev`, recording lanes that fail in this period in `fail` (and,
+        with `ok` (B,) bool, lanes whose other quantities, e.g. tangents, failed).
+        Returns (guarded state, updated record)."""
+        good = jnp.all(jnp.isfinite(u_new) & (jnp.abs(u_new) <= self.max_abs), axis=0)
+        if ok is not None:
+            good = good & ok
+        newly = ~good & (fail.period < 0)
+        rec = LaneFailures(jnp.where(newly, jnp.asarray(m, jnp.int32), fail.period),
+                           jnp.where(newly[None], u_prev, fail.start))
+        return jnp.where(good, u_new, jnp.nan), rec
+
+    def run_tracked(self, params, u, n: int, fail: LaneFailures, m0=0, forcing=None):
+        """:meth:`run` with failure tracking: `n` periods from `u`, the first one being
+        period `m0` of the whole integration; returns (final state, record)."""
+        if n == 0:
+            return u, fail
+        tau, h = self.period_and_step(params)
+        if forcing is None:
+            forcing = self.forcing(params, u)
+        field = self.state_field(params, h, forcing)
+
+        def body(c, m):
+            u, fail = c
+            return self.track(fail, m, u, self.advance(field, u, params, h, forcing)), None
+
+        (u, fail), _ = jax.lax.scan(body, (u, fail), m0 + jnp.arange(n, dtype=jnp.int32))
+        return u, fail
+
+    def stroboscopic_tracked(self, params, u0, n_transient: int, n_samples: int):
+        """:meth:`stroboscopic` with failure tracking: (samples (n_samples, n, B),
+        :class:`LaneFailures`)."""
+        forcing = self.forcing(params, u0)
+        fail = self.no_failures(u0)
+        u, fail = self.run_tracked(params, u0, n_transient, fail, 0, forcing)
+        if n_samples == 1:
+            return u[None], fail
+        tau, h = self.period_and_step(params)
+        field = self.state_field(params, h, forcing)
+
+        def body(c, m):
+            u, fail = c
+            u, fail = self.track(fail, m, u, self.advance(field, u, params, h, forcing))
+            return (u, fail), u
+
+        (_, fail), us = jax.lax.scan(body, (u, fail), n_transient + jnp.arange(n_samples - 1, dtype=jnp.int32))
+        return jnp.concatenate([u[None], us], axis=0), fail
+
+    def locate_failures(self, params, fail: LaneFailures, *, refine: int = REFINE_FACTOR,
+                        periods: int = REFINE_PERIODS) -> dict:
+        """Where the failed lanes of `fail` failed, at step granularity: their failed
+        period integrated again from its start state, once at the lanes' own step h
+        (where the failure is) and once at h/`refine` for `periods` periods (does a
+        finer step fail too?). One state-only pass of (1 + refine·periods) periods' steps,
+        run only when some lane failed (a ``lax.cond``), with the plain vector field (no
+        forcing table: the finer steps fall between its phases).
+
+        **Returns** a dict of lane arrays: ``period`` (B,) int32 (of the reported failure;
+        −1: healthy), ``time`` (B,) [model time] of the last valid state, ``state`` (n,
+        B) that state, ``next`` (n, B) the state one step later (non-finite, beyond
+        `max_abs`, or outside the model's range of validity), ``rate`` (n, B) the vector
+        field at ``state``, ``step`` (B,) the step used there, ``confirmed`` (B,) bool:
+        the finer steps fail too (the location is then theirs). Healthy lanes: NaN, −1,
+        False."""
+        tau, h = self.period_and_step(params)
+        n, B = fail.start.shape
+        failed = fail.period >= 0
+        hb = jnp.broadcast_to(h, (B,))
+        taub = jnp.broadcast_to(tau, (B,))
+        t_start = self.t0 + fail.period.astype(jnp.float64) * taub
+        n_coarse = self.steps if self.active_steps is None else self.active_steps
+        length = self.steps * refine * periods
+        tab = self.tab
+        field = self.state_field(params, hb, None)
+
+        def one_pass(hp, n_steps):
+            def body(c, j):
+                def step(c):
+                    u, found, t_l, u_l, x_l, f_l = c
+                    t = self.t0 + j * hp
+                    f = field(t, u, params)
+                    u1 = rk_step(field, t, u, hp, params, tab)
+                    ok1 = jnp.all(jnp.isfinite(u1) & (jnp.abs(u1) <= self.max_abs), axis=0)
+                    newly = ~ok1 & ~found
+                    t_l = jnp.where(newly, t_start + j * hp, t_l)
+                    u_l = jnp.where(newly[None], u, u_l)
+                    x_l = jnp.where(newly[None], u1, x_l)
+                    f_l = jnp.where(newly[None], f, f_l)
+                    found = found | ~ok1
+                    return jnp.where(found[None], u, u1), found, t_l, u_l, x_l, f_l
+
+                return jax.lax.cond(j < n_steps, step, lambda c: c, c), None
+
+            u0 = jnp.where(failed[None], fail.start, 0.0)
+            nanv = jnp.full_like(u0, jnp.nan)
+            c0 = (u0, ~failed, t_start, u0, nanv, nanv)
+            c, _ = jax.lax.scan(body, c0, jnp.arange(length, dtype=jnp.float64))
+            return c[1:]
+
+        def locate(_):
+            hs = jnp.stack([hb, hb / refine])
+            ns = jnp.stack([jnp.asarray(n_coarse, jnp.int32), jnp.asarray(self.steps * refine * periods, jnp.int32)])
+            found, t_l, u_l, x_l, f_l = jax.lax.map(lambda a: one_pass(a[0], a[1]), (hs, ns))
+            conf = found[1] & failed
+            pick = lambda a: jnp.where(conf if a.ndim == 2 else conf[None], a[1], a[0])  # noqa: E731
+            time = pick(t_l)
+            per = fail.period + jnp.floor((time - t_start) / taub + 1e-9).astype(jnp.int32)
+            return dict(period=jnp.where(failed, per, -1), time=jnp.where(failed, time, jnp.nan),
+                        state=jnp.where(failed[None], pick(u_l), jnp.nan),
+                        next=jnp.where(failed[None], pick(x_l), jnp.nan),
+                        rate=jnp.where(failed[None], pick(f_l), jnp.nan),
+                        step=jnp.where(failed, jnp.where(conf, hb / refine, hb), jnp.nan), confirmed=conf)
+
+        def healthy(_):
+            nan_n = jnp.full((n, B), jnp.nan)
+            return dict(period=jnp.full((B,), -1, jnp.int32), time=jnp.full((B,), jnp.nan), state=nan_n, next=nan_n,
+                        rate=nan_n, step=jnp.full((B,), jnp.nan), confirmed=jnp.zeros((B,), bool))
+
+        return jax.lax.cond(jnp.any(failed), locate, healthy, None)
 
     def run(self, params, u, n: int, forcing=None):
         """`n` periods of the state alone from `u` (n_state, B); returns the final

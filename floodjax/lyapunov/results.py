@@ -48,7 +48,16 @@ class LyapunovSpectrum(eqx.Module):
       ``divergence=True``; else ``None``) — equal to the sum of all exponents.
     - `stats`: a dict: ``wall_time_s`` (of the call, compilation included on the first
       call), ``n_points`` (spectra computed), ``n_steps`` (Runge–Kutta steps per point,
-      flows) or ``n_iterations`` (maps), ``n_periods`` (periods per point, flows).
+      flows) or ``n_iterations`` (maps), ``n_periods`` (periods per point, flows),
+      ``steps_per_period`` (flows).
+    - `failure_reason`, `failure_period`, `failure_time`, `failure_state`: where and why a
+      failed point of a flow failed (:mod:`floodjax.lyapunov.failures`): a
+      :class:`~floodjax.models.base.FailureReason` code (``STEP_TOO_COARSE``,
+      ``OUTSIDE_VALIDITY`` (then `status` is ``LEFT_VALIDITY_RANGE``), ``BLOW_UP``), the
+      forcing period (0-based, transient included) in which it failed, the time [s]
+      of its last valid state and that state (n,). ``None`` for a single healthy point
+      and for maps; in a batch −1/NaN/``NONE`` at the healthy points.
+      :meth:`failure_message` says it in words.
     - `units`, `state_names`, `angle_states` (indices of the states that are angles or
       angular rates: the ones :meth:`summary` also gives in degrees).
     """
@@ -60,6 +69,10 @@ class LyapunovSpectrum(eqx.Module):
     state: jnp.ndarray
     status: jnp.ndarray
     mean_divergence: Optional[jnp.ndarray] = None
+    failure_reason: Optional[np.ndarray] = None
+    failure_period: Optional[np.ndarray] = None
+    failure_time: Optional[np.ndarray] = None
+    failure_state: Optional[np.ndarray] = None
     stats: dict = eqx.field(default_factory=dict)
     units: str = eqx.field(static=True, default="1/s")
     state_names: tuple = eqx.field(static=True, default=())
@@ -101,6 +114,39 @@ class LyapunovSpectrum(eqx.Module):
             return kaplan_yorke_dimension(ex)
         return np.array([kaplan_yorke_dimension(e) for e in ex.reshape(-1, ex.shape[-1])]).reshape(ex.shape[:-1])
 
+    def failure_message(self) -> str:
+        """Where, why and what to try for a failed single point (its failure fields in
+        words, :func:`~floodjax.lyapunov.failures.describe_failure`); '' for a healthy
+        point or one without a failure record (maps)."""
+        if self.failure_period is None:
+            return ""
+        if np.ndim(self.failure_period) != 0:
+            raise ValueError("failure_message() is for a single spectrum; index the batch first")
+        from .failures import describe_failure
+
+        return describe_failure(self.failure_reason, self.failure_period, self.failure_time, self.failure_state,
+                                state_names=self.state_names, angle_states=self.angle_states,
+                                steps_per_period=self.stats.get("steps_per_period"))
+
+    def __getitem__(self, i) -> "LyapunovSpectrum":
+        """Point `i` of a batch (an integer index), as a single spectrum."""
+        if np.ndim(self.status) != 1:
+            raise ValueError("indexing is for a batch of spectra")
+        i = int(i)
+
+        def at(x):
+            return None if x is None else x[i]
+
+        healthy = self.failure_period is None or int(np.asarray(self.failure_period)[i]) < 0
+        fail = {k: (None if healthy else at(getattr(self, k)))
+                for k in ("failure_reason", "failure_period", "failure_time", "failure_state")}
+        hp = self.history_periods
+        return LyapunovSpectrum(exponents=self.exponents[i], history=self.history[i],
+                                history_periods=hp if np.ndim(hp) == 1 else hp[i], interval=at(self.interval),
+                                state=self.state[i], status=self.status[i], mean_divergence=at(self.mean_divergence),
+                                stats=self.stats, units=self.units, state_names=self.state_names,
+                                angle_states=self.angle_states, **fail)
+
     def summary(self, degrees: bool = True) -> dict:
         """A JSON-ready dict of a single (unbatched) spectrum; with `degrees`, the final
         values of the angle states (``angle_states``) in degrees too."""
@@ -119,6 +165,16 @@ class LyapunovSpectrum(eqx.Module):
         }
         if self.mean_divergence is not None:
             out["mean_divergence"] = float(np.asarray(self.mean_divergence))
+        if self.failure_period is not None:
+            from ..models.base import FailureReason
+
+            fs = np.asarray(self.failure_state, dtype=float)
+            names = self.state_names or tuple(f"u{i}" for i in range(fs.size))
+            out["failure"] = {"reason": FailureReason(int(np.asarray(self.failure_reason))).name,
+                              "period": int(np.asarray(self.failure_period)),
+                              "time": float(np.asarray(self.failure_time)),
+                              "last_valid_state": {n: float(v) for n, v in zip(names, fs)},
+                              "message": self.failure_message()}
         st = np.asarray(self.state)
         names = self.state_names or tuple(f"u{i}" for i in range(st.size))
         out["final_state"] = {n: float(v) for n, v in zip(names, st)}
