@@ -40,10 +40,7 @@ import numpy as np
 from ..models.base import FailureReason
 from ..status import Status
 
-__all__ = ["classify_lane_failures", "describe_failure", "FAILURE_FIELDS"]
-
-#: the per-point failure fields results carry (name -> shape given the state dimension n)
-FAILURE_FIELDS = {"failure_reason": (), "failure_period": (), "failure_time": (), "failure_state": ("n",)}
+__all__ = ["classify_lane_failures", "describe_failure"]
 
 #: how many steps at its current rate a last valid state may lie from the validity edge
 #: to count as leaving it (chosen: the stages of one step reach up to one step ahead)

@@ -95,10 +95,15 @@ class LaneFailures(NamedTuple):
     **Fields**: `period` (B,) int32: the period (0-based, counted from the start of the
     integration, transient included) in which the lane first became non-finite or
     beyond `max_abs`, −1 for a healthy lane; `start` (n, B): the lane's state at the start
-    of that period (the last valid period-boundary state; NaN for a healthy lane)."""
+    of the period before that one (of period 0 when it failed in period 0), where
+    :meth:`LaneIntegrator.locate_failures` starts (a finite state that a step threw
+    outside the model's range of validity at a period's end fails only in the next
+    period); `prev` (n, B): the state at the start of the previous period (working
+    storage)."""
 
     period: jnp.ndarray
     start: jnp.ndarray
+    prev: jnp.ndarray
 
 
 class LaneIntegrator(eqx.Module):
@@ -273,8 +278,8 @@ class LaneIntegrator(eqx.Module):
     # ---------------------------------------------------------------- failure tracking
     @staticmethod
     def no_failures(u) -> LaneFailures:
-        """An empty :class:`LaneFailures` for lanes `u` (n, B)."""
-        return LaneFailures(jnp.full(u.shape[-1:], -1, jnp.int32), jnp.full_like(u, jnp.nan))
+        """An empty :class:`LaneFailures` for lanes `u` (n, B) at the start."""
+        return LaneFailures(jnp.full(u.shape[-1:], -1, jnp.int32), jnp.full_like(u, jnp.nan), u)
 
     def track(self, fail: LaneFailures, m, u_prev, u_new, ok=None):
         """:meth:`guard` of `u_new`, the state after period `m` (a traced integer) that
@@ -286,7 +291,7 @@ class LaneIntegrator(eqx.Module):
             good = good & ok
         newly = ~good & (fail.period < 0)
         rec = LaneFailures(jnp.where(newly, jnp.asarray(m, jnp.int32), fail.period),
-                           jnp.where(newly[None], u_prev, fail.start))
+                           jnp.where(newly[None], fail.prev, fail.start), u_prev)
         return jnp.where(good, u_new, jnp.nan), rec
 
     def run_tracked(self, params, u, n: int, fail: LaneFailures, m0=0, forcing=None):
@@ -327,63 +332,70 @@ class LaneIntegrator(eqx.Module):
 
     def locate_failures(self, params, fail: LaneFailures, *, refine: int = REFINE_FACTOR,
                         periods: int = REFINE_PERIODS) -> dict:
-        """Where the failed lanes of `fail` failed, at step granularity: their failed
-        period integrated again from its start state, once at the lanes' own step h
-        (where the failure is) and once at h/`refine` for `periods` periods (does a
-        finer step fail too?). One state-only pass of (1 + refine·periods) periods' steps,
-        run only when some lane failed (a ``lax.cond``), with the plain vector field (no
-        forcing table: the finer steps fall between its phases).
+        """Where the failed lanes of `fail` failed, at step granularity: from the start of
+        the period before the failed one (`fail.start`), integrated again once at the
+        lanes' own step h for two periods (where the failure is) and once at
+        h/`refine` for `periods` + 1 periods (does a finer step fail too?). A state
+        counts as failed when it is non-finite, beyond `max_abs`, or the vector field
+        is non-finite there (a model that refuses to evaluate outside its range of
+        validity, as the box ship does). One state-only pass, run only when some lane
+        failed (a ``lax.cond``), with the plain vector field (no forcing table: the
+        finer steps fall between its phases).
 
         **Returns** a dict of lane arrays: ``period`` (B,) int32 (of the reported failure;
         −1: healthy), ``time`` (B,) [model time] of the last valid state, ``state`` (n,
-        B) that state, ``next`` (n, B) the state one step later (non-finite, beyond
-        `max_abs`, or outside the model's range of validity), ``rate`` (n, B) the vector
-        field at ``state``, ``step`` (B,) the step used there, ``confirmed`` (B,) bool:
-        the finer steps fail too (the location is then theirs). Healthy lanes: NaN, −1,
-        False."""
+        B) that state, ``next`` (n, B) the state one step later, ``rate`` (n, B) the
+        vector field at ``state``, ``step`` (B,) the step used there, ``confirmed`` (B,)
+        bool: the finer steps fail too (the location is then theirs). Healthy lanes:
+        NaN, −1, False."""
         tau, h = self.period_and_step(params)
         n, B = fail.start.shape
         failed = fail.period >= 0
         hb = jnp.broadcast_to(h, (B,))
         taub = jnp.broadcast_to(tau, (B,))
-        t_start = self.t0 + fail.period.astype(jnp.float64) * taub
-        n_coarse = self.steps if self.active_steps is None else self.active_steps
-        length = self.steps * refine * periods
+        begin = jnp.maximum(fail.period - 1, 0)
+        t_begin = self.t0 + begin.astype(jnp.float64) * taub
+        n_coarse = 2 * (self.steps if self.active_steps is None else self.active_steps)
+        n_fine = self.steps * refine * (periods + 1)
         tab = self.tab
         field = self.state_field(params, hb, None)
 
         def one_pass(hp, n_steps):
             def body(c, j):
                 def step(c):
-                    u, found, t_l, u_l, x_l, f_l = c
+                    u, found, t_l, u_l, x_l, f_l, u_p, f_p, t_p = c
                     t = self.t0 + j * hp
                     f = field(t, u, params)
+                    valid = jnp.all(jnp.isfinite(u) & (jnp.abs(u) <= self.max_abs) & jnp.isfinite(f), axis=0)
+                    newly = ~valid & ~found
+                    t_l = jnp.where(newly, t_p, t_l)
+                    u_l = jnp.where(newly[None], u_p, u_l)
+                    x_l = jnp.where(newly[None], u, x_l)
+                    f_l = jnp.where(newly[None], f_p, f_l)
+                    found = found | ~valid
                     u1 = rk_step(field, t, u, hp, params, tab)
-                    ok1 = jnp.all(jnp.isfinite(u1) & (jnp.abs(u1) <= self.max_abs), axis=0)
-                    newly = ~ok1 & ~found
-                    t_l = jnp.where(newly, t_start + j * hp, t_l)
-                    u_l = jnp.where(newly[None], u, u_l)
-                    x_l = jnp.where(newly[None], u1, x_l)
-                    f_l = jnp.where(newly[None], f, f_l)
-                    found = found | ~ok1
-                    return jnp.where(found[None], u, u1), found, t_l, u_l, x_l, f_l
+                    return (jnp.where(found[None], u, u1), found, t_l, u_l, x_l, f_l, u, f, t_begin + j * hp)
 
-                return jax.lax.cond(j < n_steps, step, lambda c: c, c), None
+                # j == n_steps only checks the state the last step reached
+                return jax.lax.cond(j <= n_steps, step, lambda c: c, c), None
 
             u0 = jnp.where(failed[None], fail.start, 0.0)
             nanv = jnp.full_like(u0, jnp.nan)
-            c0 = (u0, ~failed, t_start, u0, nanv, nanv)
-            c, _ = jax.lax.scan(body, c0, jnp.arange(length, dtype=jnp.float64))
-            return c[1:]
+            c0 = (u0, ~failed, t_begin, u0, nanv, nanv, u0, nanv, t_begin)
+            c, _ = jax.lax.scan(body, c0, jnp.arange(max(n_fine, 2 * self.steps) + 1, dtype=jnp.float64))
+            return c[1:6]
 
         def locate(_):
             hs = jnp.stack([hb, hb / refine])
-            ns = jnp.stack([jnp.asarray(n_coarse, jnp.int32), jnp.asarray(self.steps * refine * periods, jnp.int32)])
+            ns = jnp.stack([jnp.asarray(n_coarse, jnp.int32), jnp.asarray(n_fine, jnp.int32)])
             found, t_l, u_l, x_l, f_l = jax.lax.map(lambda a: one_pass(a[0], a[1]), (hs, ns))
             conf = found[1] & failed
-            pick = lambda a: jnp.where(conf if a.ndim == 2 else conf[None], a[1], a[0])  # noqa: E731
+
+            def pick(a):
+                return jnp.where(conf if a.ndim == 2 else conf[None], a[1], a[0])
+
             time = pick(t_l)
-            per = fail.period + jnp.floor((time - t_start) / taub + 1e-9).astype(jnp.int32)
+            per = begin + jnp.floor((time - t_begin) / taub + 1e-9).astype(jnp.int32)
             return dict(period=jnp.where(failed, per, -1), time=jnp.where(failed, time, jnp.nan),
                         state=jnp.where(failed[None], pick(u_l), jnp.nan),
                         next=jnp.where(failed[None], pick(x_l), jnp.nan),
@@ -396,48 +408,6 @@ class LaneIntegrator(eqx.Module):
                         rate=nan_n, step=jnp.full((B,), jnp.nan), confirmed=jnp.zeros((B,), bool))
 
         return jax.lax.cond(jnp.any(failed), locate, healthy, None)
-
-    def run(self, params, u, n: int, forcing=None):
-        """`n` periods of the state alone from `u` (n_state, B); returns the final
-        (guarded) state."""
-        if n == 0:
-            return u
-        tau, h = self.period_and_step(params)
-        if forcing is None:
-            forcing = self.forcing(params, u)
-        field = self.state_field(params, h, forcing)
-
-        def body(u, _):
-            return self.guard(self.advance(field, u, params, h, forcing)), None
-
-        u, _ = jax.lax.scan(body, u, None, length=n)
-        return u
-
-    def samples(self, params, u, n: int, forcing=None):
-        """`n` stroboscopic samples u(t0 + m τ), m = 1..n, from u(t0) = `u`:
-        array (n, n_state, B)."""
-        tau, h = self.period_and_step(params)
-        if forcing is None:
-            forcing = self.forcing(params, u)
-        field = self.state_field(params, h, forcing)
-
-        def body(u, _):
-            u = self.guard(self.advance(field, u, params, h, forcing))
-            return u, u
-
-        _, us = jax.lax.scan(body, u, None, length=n)
-        return us
-
-    def stroboscopic(self, params, u0, n_transient: int, n_samples: int):
-        """The stroboscopic sampler: `n_samples` samples after `n_transient` periods,
-        (n_samples, n_state, B); sample 0 is the state after the transient (`u0` itself
-        when `n_transient` is 0), sample m the state m periods later."""
-        forcing = self.forcing(params, u0)
-        u = self.run(params, u0, n_transient, forcing)
-        if n_samples == 1:
-            return u[None]
-        rest = self.samples(params, u, n_samples - 1, forcing)
-        return jnp.concatenate([u[None], rest], axis=0)
 
 
 def make_lane_integrator(

@@ -21,7 +21,8 @@ from ..lyapunov.flow_kernel import default_state
 from ..models.base import AbstractFlowModel, AbstractMapModel, AbstractParams, as_real_array
 from ..status import FloodjaxError, Status
 from .quantities import ScanQuantity, make_quantity
-from .result import FORMAT, FORMAT_VERSION, ScanResult, assemble
+from ..lyapunov.failures import classify_lane_failures
+from .result import FAILURE_FIELDS, FORMAT, FORMAT_VERSION, ScanResult, assemble, empty_failure
 from .sharding import agree_on_done, any_process, broadcast_from_writer, check_devices, gather, is_writer, make_mesh, put
 from .store import ChunkLayout, ChunkStore, chunk_order
 
@@ -107,10 +108,13 @@ def _layout(N: int, chunk_size: Optional[int], devices) -> ChunkLayout:
     return ChunkLayout(N, lanes, int(math.ceil(N / lanes)))
 
 
-def _config(model, base, axes, pts, shape, quantity, u0_shared, u0_all, layout, outputs, steps=None) -> dict:
+def _config(model, base, axes, pts, shape, quantity, u0_shared, u0_all, layout, outputs, steps=None,
+            failures: bool = False) -> dict:
     """The scan's configuration: what the fingerprint covers."""
     u0 = u0_shared if u0_all is None else u0_all
     extra = {} if steps is None else {"steps_per_period": steps.tolist()}
+    if failures:
+        extra["failures"] = list(FAILURE_FIELDS)
     return {**extra,
         "format": FORMAT,
         "version": FORMAT_VERSION,
@@ -202,12 +206,15 @@ class _Chunks:
     """The host-side chunk data of one run: builds each chunk's lane inputs and collects
     its outputs into flat (N, ...) arrays."""
 
-    def __init__(self, layout: ChunkLayout, pts: dict, u0_shared, u0_all, outputs: dict, mesh):
+    def __init__(self, layout: ChunkLayout, pts: dict, u0_shared, u0_all, outputs: dict, mesh, model=None,
+                 base=None, failures: bool = False):
         self.layout, self.pts, self.outputs, self.mesh = layout, pts, outputs, mesh
         self.u0_shared, self.u0_all = u0_shared, u0_all
+        self.model, self.base = model, base
         N = layout.n_points
         self.results = {k: np.full((N,) + tuple(s), np.nan) for k, s in outputs.items()}
         self.status = np.full((N,), int(Status.NOT_COMPUTED), dtype=np.int32)
+        self.failure = empty_failure(N, model.n_state) if failures else {}
 
     def inputs(self, c: int, base: AbstractParams):
         """(parameters, states (n, lanes)) of chunk `c`, padded with copies of the last
@@ -233,6 +240,14 @@ class _Chunks:
         data = {k: np.moveaxis(gather(out[k]), -1, 0)[: hi - lo] for k in self.outputs}
         data["status"] = gather(out["status"]).astype(np.int32)[: hi - lo]
         data["index"] = np.arange(lo, hi)
+        if self.failure:
+            rec = {k: np.moveaxis(gather(v), -1, 0)[: hi - lo] for k, v in out["failure"].items()}
+
+            def params_of(i):
+                return self.base.replace(**{k: float(v[lo + i]) for k, v in self.pts.items()})
+
+            cls = classify_lane_failures(self.model, params_of, data["status"], rec)
+            data.update(cls)
         self.put(c, data)
         return data
 
@@ -240,6 +255,8 @@ class _Chunks:
         lo, hi = self.layout.bounds(c)
         for k in self.outputs:
             self.results[k][lo:hi] = data[k][: hi - lo]
+        for k in self.failure:
+            self.failure[k][lo:hi] = data[k][: hi - lo]
         self.status[lo:hi] = data["status"][: hi - lo]
 
 
@@ -361,12 +378,14 @@ def parameter_scan(
     devices = list(jax.local_devices() if devices is None else devices)
     distributed = check_devices(devices)
     layout = _layout(N, chunk_size, devices)
-    cfg = _config(model, base, axes, pts_grid, shape, quantity, u0_shared, u0_all, layout, outputs, steps)
+    failures = quantity.records_failures and isinstance(model, AbstractFlowModel)
+    cfg = _config(model, base, axes, pts_grid, shape, quantity, u0_shared, u0_all, layout, outputs, steps, failures)
     manifest = dict(cfg, fingerprint=_fingerprint(cfg), created=time.strftime("%Y-%m-%dT%H:%M:%S"))
 
     writer = is_writer() or not distributed
     store = None
-    chunks = _Chunks(layout, pts, u0_shared, u0_all, outputs, make_mesh(devices) if len(devices) > 1 else None)
+    chunks = _Chunks(layout, pts, u0_shared, u0_all, outputs, make_mesh(devices) if len(devices) > 1 else None,
+                     model, base, failures)
     done, damaged = {}, []
     if path is not None:
         # in a distributed scan process 0 alone opens, reads and writes the directory
@@ -395,7 +414,8 @@ def parameter_scan(
             chunks.put(c, data)
         skip = agree_on_done(set(done), layout.n_chunks, distributed)
         if distributed and skip:  # process 0's finished chunks, on every process
-            chunks.results, chunks.status = broadcast_from_writer((chunks.results, chunks.status))
+            chunks.results, chunks.status, chunks.failure = broadcast_from_writer(
+                (chunks.results, chunks.status, chunks.failure))
 
         kernel = _Kernel(model, quantity)
         sorted_steps = None if steps is None else steps[order]
@@ -443,17 +463,18 @@ def parameter_scan(
         stats = {"wall_time_s": elapsed, "n_points": N, "computed_points": computed, "n_chunks": layout.n_chunks,
                  "points_per_s": pps, "n_steps_per_point": quantity.n_steps(model),
                  "devices": [str(d) for d in devices], "damaged_chunks": damaged}
-        results, status = chunks.results, chunks.status
+        results, status, failure = chunks.results, chunks.status, chunks.failure
         if steps is not None:  # back to grid order
             inv = np.argsort(order)
             results = {k: v[inv] for k, v in results.items()}
+            failure = {k: v[inv] for k, v in failure.items()}
             status = status[inv]
             per_chunk = [int(sorted_steps[slice(*layout.bounds(c))].max()) for c in range(layout.n_chunks)]
             used = np.repeat(per_chunk, [layout.bounds(c)[1] - layout.bounds(c)[0] for c in range(layout.n_chunks)])
             n_per = quantity.n_steps(model) // int(steps.max())  # periods per point
             stats["steps_per_period"] = used[inv].reshape(shape)
             stats["n_steps_per_point"] = int(round(float(np.mean(used)) * n_per))
-        res = assemble(results, status, shape, axes, pts_grid, manifest, path, stats)
+        res = assemble(results, status, shape, axes, pts_grid, manifest, path, stats, failure)
         if store is not None:
             store.finish(res)
     finally:

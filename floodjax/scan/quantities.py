@@ -38,6 +38,11 @@ class ScanQuantity(eqx.Module):
     #: :func:`~floodjax.scan.parameter_scan` can then give every chunk its own steps per
     #: period (its `steps_per_period` argument)
     variable_steps: ClassVar[bool] = False
+    #: whether the kernel of a flow model also returns ``failure``, the lanes' failure
+    #: record (:meth:`floodjax.lyapunov.LaneIntegrator.locate_failures`): the scan then
+    #: classifies its failed points (:func:`floodjax.lyapunov.failures.classify_lane_failures`)
+    #: and keeps where and why they failed (:attr:`ScanResult.failure`)
+    records_failures: ClassVar[bool] = False
 
     def outputs(self, n: int) -> dict:
         raise NotImplementedError
@@ -123,6 +128,7 @@ class Spectrum(ScanQuantity):
     options: SpectrumOptions = LyapunovOptions()
     name: ClassVar[str] = "spectrum"
     variable_steps: ClassVar[bool] = True
+    records_failures: ClassVar[bool] = True
 
     def __check_init__(self):
         _check_spectrum_options(self.options)
@@ -150,6 +156,8 @@ class Spectrum(ScanQuantity):
         out = _spectrum_out(model, params, u0, self.options, self._k(u0.shape[0]), steps_per_period)
         res = {"exponents": out["exponents"], "convergence": convergence(out["history"]), "final_state": out["state"],
                "status": out["status"]}
+        if "failure" in out:
+            res["failure"] = out["failure"]
         if self._divergence() and "mean_divergence" in out:
             res["mean_divergence"] = out["mean_divergence"]
         return res
@@ -173,6 +181,7 @@ class LargestExponent(ScanQuantity):
     options: SpectrumOptions = LyapunovOptions()
     name: ClassVar[str] = "lambda1"
     variable_steps: ClassVar[bool] = True
+    records_failures: ClassVar[bool] = True
 
     def __check_init__(self):
         _check_spectrum_options(self.options)
@@ -191,8 +200,11 @@ class LargestExponent(ScanQuantity):
         if isinstance(opts, LyapunovOptions):
             opts = opts.replace(divergence=False)
         out = _spectrum_out(model, params, u0, opts, 1, steps_per_period)
-        return {"lambda1": out["exponents"][0], "convergence": convergence(out["history"])[0],
-                "final_state": out["state"], "status": out["status"]}
+        res = {"lambda1": out["exponents"][0], "convergence": convergence(out["history"])[0],
+               "final_state": out["state"], "status": out["status"]}
+        if "failure" in out:
+            res["failure"] = out["failure"]
+        return res
 
     def n_steps(self, model) -> int:
         return _spectrum_steps(model, self.options)
@@ -205,6 +217,7 @@ class _Strobe(ScanQuantity):
     solver: diffrax.AbstractSolver = diffrax.Dopri8()
     t0: float = 0.0
     max_abs_state: float = 1e6
+    records_failures: ClassVar[bool] = True
 
     def _check_common(self):
         check_ints(self, (("n_transient", 0), ("n_samples", 1), ("steps_per_period", 1)))
@@ -218,7 +231,8 @@ class _Strobe(ScanQuantity):
             raise ValueError(f"{self.name} needs a periodically forced flow model")
         system = make_lane_integrator(model, steps_per_period=self.steps_per_period, solver=self.solver, t0=self.t0,
                                       max_abs_state=self.max_abs_state)
-        return system.stroboscopic(params, u0, self.n_transient, self.n_samples)
+        s, fail = system.stroboscopic_tracked(params, u0, self.n_transient, self.n_samples)
+        return s, system.locate_failures(params, fail)
 
     def n_steps(self, model) -> int:
         return (self.n_transient + self.n_samples - 1) * self.steps_per_period
@@ -236,10 +250,11 @@ class StroboscopicSpread(_Strobe):
         return {"spread": (), "final_state": (n,)}
 
     def kernel(self, model, params, u0):
-        s = self._samples(model, params, u0)
+        s, fail = self._samples(model, params, u0)
         ok = jnp.all(jnp.isfinite(s), axis=(0, 1))
         st = jnp.where(ok, Status.SUCCESS, Status.NONFINITE).astype(jnp.int32)
-        return {"spread": jnp.where(ok, stroboscopic_spread(s, self.component), jnp.nan), "final_state": s[-1], "status": st}
+        return {"spread": jnp.where(ok, stroboscopic_spread(s, self.component), jnp.nan), "final_state": s[-1], "status": st,
+                "failure": fail}
 
 
 class Period(_Strobe):
@@ -264,10 +279,10 @@ class Period(_Strobe):
         return {"period": (), "final_state": (n,)}
 
     def kernel(self, model, params, u0):
-        s = self._samples(model, params, u0)
+        s, fail = self._samples(model, params, u0)
         per = detect_period(s, self.max_period, self.tol)
         st = jnp.where(per >= 0, Status.SUCCESS, Status.NONFINITE).astype(jnp.int32)
-        return {"period": per, "final_state": s[-1], "status": st}
+        return {"period": per, "final_state": s[-1], "status": st, "failure": fail}
 
 
 _QUANTITIES = {"spectrum": Spectrum, "lambda1": LargestExponent, "spread": StroboscopicSpread, "period": Period}

@@ -27,7 +27,17 @@ import numpy as np
 
 from ..io import FileFormatError, WriteError, load_npz, lock_directory, read_json, save_npz, write_json
 from ..status import Status
-from .result import CHUNK_FORMAT, FORMAT, FORMAT_VERSION, ScanResult, assemble
+from .result import (
+    CHUNK_FORMAT,
+    FAILURE_FIELDS,
+    FORMAT,
+    FORMAT_VERSION,
+    MIN_FORMAT_VERSION,
+    ScanResult,
+    assemble,
+    empty_failure,
+    failure_shapes,
+)
 
 __all__ = ["ChunkLayout", "ChunkStore", "load_scan"]
 
@@ -45,15 +55,20 @@ class ChunkLayout(NamedTuple):
         return lo, min(self.n_points, lo + self.lanes)
 
 
+def _version_ok(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and MIN_FORMAT_VERSION <= v <= FORMAT_VERSION
+
+
 def _version_problem(v) -> str:
-    if isinstance(v, int) and not isinstance(v, bool) and v < FORMAT_VERSION:
+    if isinstance(v, int) and not isinstance(v, bool) and v < MIN_FORMAT_VERSION:
         return (
-            f"is a scan of format version {v}, written by an earlier floodjax; this floodjax reads version "
-            f"{FORMAT_VERSION} (its chunk files carry no metadata to validate). The files are plain numpy/JSON "
+            f"is a scan of format version {v}, written by an earlier floodjax; this floodjax reads versions "
+            f"{MIN_FORMAT_VERSION}–{FORMAT_VERSION} (its chunk files carry no metadata to validate). The files are plain numpy/JSON "
             "(numpy.load of result.npz and the chunks still reads them); to compute the scan again here, run it "
             "with overwrite=True"
         )
-    return f"has scan format version {v!r}; this floodjax reads version {FORMAT_VERSION} (upgrade floodjax)"
+    return (f"has scan format version {v!r}; this floodjax reads versions {MIN_FORMAT_VERSION}–{FORMAT_VERSION} "
+            "(upgrade floodjax)")
 
 
 def read_manifest(path: Path) -> dict:
@@ -63,7 +78,7 @@ def read_manifest(path: Path) -> dict:
     for a damaged manifest, another format, or another format version."""
     mfile = path / "manifest.json"
     manifest = read_json(mfile, format=FORMAT)
-    if manifest.get("version") != FORMAT_VERSION:
+    if not _version_ok(manifest.get("version")):
         raise FileFormatError(mfile, _version_problem(manifest.get("version")))
     problem = _manifest_problem(manifest)
     if problem:
@@ -105,6 +120,14 @@ def _manifest_problem(m: dict) -> str:
     return ""
 
 
+def failure_fields(manifest: dict) -> dict:
+    """{field: per-point shape} of the failure record a scan's chunks hold (format
+    version 3 with the manifest's ``failures`` entry; else empty)."""
+    if not manifest.get("failures"):
+        return {}
+    return {k: v for k, v in failure_shapes(len(manifest.get("state_names", []))).items() if k in FAILURE_FIELDS}
+
+
 def _chunk_file(path: Path, c: int) -> Path:
     return path / "chunks" / f"chunk_{c:05d}.npz"
 
@@ -113,8 +136,9 @@ def read_chunk(file: Path, manifest: dict, c: int, layout: ChunkLayout, outputs:
     """The arrays of chunk `c`, validated against the manifest (fingerprint, chunk
     number, point indices, output shapes); :class:`~floodjax.io.FileFormatError` if
     anything does not match."""
+    fails = failure_fields(manifest)
     meta, z = load_npz(file, format=CHUNK_FORMAT, max_version=FORMAT_VERSION,
-                       required=("index", "status", *outputs))
+                       required=("index", "status", *outputs, *fails))
     if meta.get("fingerprint") != manifest["fingerprint"]:
         raise FileFormatError(file, f"belongs to another scan (fingerprint {meta.get('fingerprint')!r})")
     if meta.get("chunk") != c:
@@ -122,7 +146,7 @@ def read_chunk(file: Path, manifest: dict, c: int, layout: ChunkLayout, outputs:
     lo, hi = layout.bounds(c)
     if z["index"].shape != (hi - lo,) or not np.array_equal(z["index"], np.arange(lo, hi)):
         raise FileFormatError(file, f"does not hold the points {lo}..{hi - 1} of chunk {c}")
-    for k, shp in outputs.items():
+    for k, shp in {**outputs, **fails}.items():
         if z[k].shape != (hi - lo,) + tuple(shp):
             raise FileFormatError(file, f"output {k!r} has shape {z[k].shape}, expected {(hi - lo,) + tuple(shp)}")
     if z["status"].shape != (hi - lo,):
@@ -250,12 +274,17 @@ def _load_result_file(file: Path) -> ScanResult:
         if _is_version1_result(file):
             raise FileFormatError(file, _version_problem(1)) from None
         raise
-    if manifest.get("version") != FORMAT_VERSION:
+    if not _version_ok(manifest.get("version")):
         raise FileFormatError(file, _version_problem(manifest.get("version")))
     values = {k[len("value_"):]: v for k, v in z.items() if k.startswith("value_")}
     pts = {k[len("point_"):]: v for k, v in z.items() if k.startswith("point_")}
+    fails = failure_fields(manifest)
+    missing = [k for k in fails if k not in z]
+    if missing:
+        raise FileFormatError(file, f"has no {', '.join(missing)} (its manifest lists a failure record)")
+    failure = {k: z[k] for k in fails}
     axes = None if manifest.get("grid") is None else [(a["name"], np.asarray(a["values"])) for a in manifest["grid"]]
-    return ScanResult(values, z["status"], axes, pts, manifest, file.parent)
+    return ScanResult(values, z["status"], axes, pts, manifest, file.parent, failure=failure)
 
 
 def _is_version1_result(file: Path) -> bool:
@@ -315,16 +344,21 @@ def load_scan(path: Union[str, Path]) -> ScanResult:
     outputs = {k: tuple(v) for k, v in manifest["outputs"].items()}
     results = {k: np.full((layout.n_points,) + s, np.nan) for k, s in outputs.items()}
     status = np.full((layout.n_points,), int(Status.NOT_COMPUTED), dtype=np.int32)
+    fails = failure_fields(manifest)
+    failure = empty_failure(layout.n_points, len(manifest.get("state_names", []))) if fails else {}
     done, damaged = _read_chunks(path, manifest, layout, outputs, "its points are left NOT_COMPUTED")
     for c, z in done.items():
         lo, hi = layout.bounds(c)
         for k in outputs:
             results[k][lo:hi] = z[k]
+        for k in fails:
+            failure[k][lo:hi] = z[k]
         status[lo:hi] = z["status"]
     order = chunk_order(manifest)
     if order is not None:  # chunks hold the points sorted by their steps per period
         inv = np.argsort(order)
         results = {k: v[inv] for k, v in results.items()}
+        failure = {k: v[inv] for k, v in failure.items()}
         status = status[inv]
     if manifest.get("grid") is not None:
         axes = [(a["name"], np.asarray(a["values"])) for a in manifest["grid"]]
@@ -332,4 +366,4 @@ def load_scan(path: Union[str, Path]) -> ScanResult:
     else:
         axes = None
         pts = {k: np.asarray(v) for k, v in manifest["points"].items()}
-    return assemble(results, status, shape, axes, pts, manifest, path, {"damaged_chunks": damaged})
+    return assemble(results, status, shape, axes, pts, manifest, path, {"damaged_chunks": damaged}, failure)
