@@ -5,18 +5,21 @@ why and what to try.
 A lane of a fixed-step integration (a Lyapunov spectrum, a scan point) fails when its
 state becomes non-finite or exceeds ``max_abs_state``. The lane kernel records, at
 period granularity, the period in which that happened and integrates that period again
-once, step by step, at the lane's step h and at h/4 for two periods
-(:data:`~floodjax.lyapunov.lanes.REFINE_FACTOR`, :data:`~floodjax.lyapunov.lanes.REFINE_PERIODS`).
+once, step by step, from the start of the period before: at the lane's step h for two
+periods and at h/8 for three (:data:`~floodjax.lyapunov.lanes.REFINE_FACTOR`,
+:data:`~floodjax.lyapunov.lanes.REFINE_PERIODS`). A state counts as failed there when it
+is non-finite, beyond ``max_abs_state`` or the model's field is non-finite at it.
 :func:`classify_lane_failures` then decides the reason (a
 :class:`~floodjax.models.base.FailureReason`) and the status of each failed lane:
 
 - the finer steps integrate those periods finite: **the step is too coarse**
   (``FailureReason.STEP_TOO_COARSE``, ``Status.NONFINITE``; e.g. a fixed step across the
   box ship's section change χ*); try more steps per period;
-- the finer steps fail too, and the last valid state is within two steps (at its
-  current rate, ``|u + 2 h F(u)|``) of an edge of the model's range of validity
-  (``model.validity_range(params)``), or the next state is beyond it: **the motion
-  leaves the range** (``FailureReason.OUTSIDE_VALIDITY``,
+- the finer steps fail too, the last valid state is near an edge of the model's range
+  of validity (``model.validity_range(params)``: some |u_k| ≥ 0.9 of its limit) and the
+  next state, or the state two steps ahead at the current rate (``u + 2 h F(u)``), is
+  beyond it, or the last valid state itself is beyond it: **the motion leaves the
+  range** (``FailureReason.OUTSIDE_VALIDITY``,
   ``Status.LEFT_VALIDITY_RANGE``; for the box ship: the deck immerses or |χ| reaches
   80°, a capsize); no integrator setting fixes that;
 - the finer steps fail too, inside the range: **a blow-up** (``FailureReason.BLOW_UP``,
@@ -25,9 +28,9 @@ once, step by step, at the lane's step h and at h/4 for two periods
   lyapunov`` does on failure) tells them apart.
 
 The finer pass is a fixed-step check, not an adaptive one: a capsize that finer steps
-delay by more than two periods is classed as a coarse step, and a state that a coarse
-step kicked out of the range stays "left the range" when finer steps from the start of
-its period kick it out too. ``explain_failure`` (adaptive, per point) is the arbiter.
+delay by more than two periods is classed as a coarse step, and an artefact that finer
+steps repeat near the edge as leaving the range. ``explain_failure`` (adaptive, per
+point; what ``floodjax lyapunov`` runs on failure) is the arbiter.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from ..models.base import FailureReason
+from .lanes import REFINE_FACTOR
 from ..status import Status
 
 __all__ = ["classify_lane_failures", "describe_failure"]
@@ -45,6 +49,11 @@ __all__ = ["classify_lane_failures", "describe_failure"]
 #: how many steps at its current rate a last valid state may lie from the validity edge
 #: to count as leaving it (chosen: the stages of one step reach up to one step ahead)
 EDGE_STEPS = 2.0
+#: the fraction of a validity limit beyond which a last valid state is "near the edge"
+#: (chosen, as in AbstractFlowModel.explain_failure: a fixed-step artefact kicks a rate,
+#: e.g. the box's χ̇ to thousands of degrees per second, from well inside the range,
+#: while a capsize approaches the edge in the state itself)
+NEAR_EDGE = 0.9
 
 
 def _limits(model, params) -> dict:
@@ -93,9 +102,11 @@ def classify_lane_failures(model, params_of: Callable[[int], object], status, fa
         with np.errstate(invalid="ignore", over="ignore"):
             pred = u[i] + EDGE_STEPS * hh[i] * f[i]
             for k, L in lim.items():
-                for v in (u[i, k], x[i, k], pred[k]):
-                    if math.isfinite(v) and abs(v) >= L:
-                        left = True
+                if abs(u[i, k]) >= L:
+                    left = True
+                elif abs(u[i, k]) >= NEAR_EDGE * L:
+                    beyond = [abs(v) >= L for v in (x[i, k], pred[k]) if math.isfinite(v)]
+                    left = left or any(beyond) or not math.isfinite(x[i, k])
         if left:
             reason[i] = FailureReason.OUTSIDE_VALIDITY
             st[i] = Status.LEFT_VALIDITY_RANGE
@@ -133,17 +144,18 @@ def describe_failure(reason, period, time, state, *, state_names=(), angle_state
     names = tuple(state_names) or tuple(f"u{i}" for i in range(state.size))
     where = (f"in forcing period {int(period) + 1} of the run (last valid state at t = {float(time):.4g} {time_unit}: "
              f"{_fmt_state(state, names, tuple(angle_states))})")
-    more = f"{4 * steps_per_period}" if steps_per_period else "4× as many"
+    more = f"{REFINE_FACTOR * steps_per_period}" if steps_per_period else f"{REFINE_FACTOR}× as many"
+    finer = f"{REFINE_FACTOR}× finer steps"
     if reason == FailureReason.STEP_TOO_COARSE:
         return (f"the fixed-step integration became non-finite (or beyond max_abs_state) {where}, inside the "
-                f"model's range of validity; the same period with 4× finer steps stays finite: the step is too "
+                f"model's range of validity; the same period with {finer} stays finite: the step is too "
                 f"coarse for this motion (e.g. a step across a switch of the model's geometry, or the fast "
                 f"sloshing mode); try more steps per period (steps_per_period={more}, --steps-per-period {more})")
     if reason == FailureReason.OUTSIDE_VALIDITY:
         return (f"the motion left the model's range of validity {where} (model.validity_range; e.g. a capsize: "
-                f"the deck immerses), with 4× finer steps as well; the model is undefined there and no integrator "
+                f"the deck immerses), with {finer} as well; the model is undefined there and no integrator "
                 f"setting fixes it; try a smaller forcing amplitude or another initial state")
-    return (f"the solution blew up {where}, inside the model's range of validity, with 4× finer steps as well: "
+    return (f"the solution blew up {where}, inside the model's range of validity, with {finer} as well: "
             f"the equations, or steps still too coarse; an adaptive re-run tells them apart "
             f"(model.explain_failure, or floodjax lyapunov at this point); try more steps per period "
             f"(--steps-per-period {more}) or check the parameters")

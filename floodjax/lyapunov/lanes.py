@@ -47,9 +47,11 @@ __all__ = ["LaneIntegrator", "LaneFailures", "make_lane_integrator", "lane_integ
            "batch_size"]
 
 #: how many times finer the steps of :meth:`LaneIntegrator.locate_failures`' second pass
-#: are (chosen: the fixed-step blow-ups of the box ship at its section change disappear
-#: at 1/2–1/3 of the scans' step, see STEP_SLOSH_PRODUCT_CROSSING in models/box_ship.py)
-REFINE_FACTOR = 4
+#: are (chosen: the box ship's spurious fixed-step blow-ups at its section change still
+#: occur at h·ω_s = 0.3 (STEP_SLOSH_PRODUCT_CROSSING in models/box_ship.py) and, measured
+#: at Ω = 2.4, A1 = 0.7 with 10 Dopri8 steps per period, at 4× finer steps (h·ω_s = 0.38);
+#: 8× brings the default 10 steps per period to h·ω_s ≤ 0.25 over the box's window)
+REFINE_FACTOR = 8
 #: forcing periods the finer pass integrates from the start of the failed period
 #: (chosen: finer steps can delay a genuine capsize into the next period)
 REFINE_PERIODS = 2

@@ -224,9 +224,43 @@ _SYMBOL = {"fold": "G", "period_doubling": "I", "neimark_sacker": "H", "FOLD": "
            "NEIMARK_SACKER": "H"}
 
 
+#: how the heat map marks each failure class: (label, face colour, hatch)
+FAILURE_MARKS = {
+    1: ("left the validity range (capsize)", "0.6", "////"),
+    2: ("integration failed inside the range (step too coarse)", "black", None),
+    3: ("failed (other)", "#8c510a", None),
+}
+
+
+def _mark_failures(ax, result, xv, yv, legend: bool):
+    """Paint the failed points of a grid scan by failure class; returns the legend (or
+    ``None``)."""
+    import matplotlib.colors as mcolors
+    from matplotlib.patches import Patch
+
+    fc = np.asarray(result.failure_class)
+    handles = []
+    for code, (label, colour, hatch) in FAILURE_MARKS.items():
+        sel = fc == code
+        if not np.any(sel):
+            continue
+        Z = np.where(sel, 1.0, np.nan)
+        m = ax.pcolormesh(xv, yv, np.ma.masked_invalid(Z), shading="nearest",
+                          cmap=mcolors.ListedColormap([colour]), vmin=0.0, vmax=2.0, rasterized=True)
+        if hatch:
+            m.set_hatch(hatch)
+            m.set_edgecolor("0.25")
+            m.set_linewidth(0.0)
+        handles.append(Patch(facecolor=colour, hatch=hatch, edgecolor="0.25", label=f"{label}: {int(sel.sum())}"))
+    if not (legend and handles):
+        return None
+    return ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize="x-small", ncol=1,
+                     frameon=False)
+
+
 def plot_scan_heatmap(result, output: Optional[str] = None, *, ax=None, curves=None, cmap: Optional[str] = None,
                       vmin: Optional[float] = None, vmax: Optional[float] = None, colorbar: bool = True,
-                      degrees: bool = True, title: Optional[str] = None):
+                      degrees: bool = True, title: Optional[str] = None, failure_legend: bool = True):
     """A heat map of a grid scan (:class:`~floodjax.scan.ScanResult`), optionally with
     bifurcation curves drawn over it.
 
@@ -239,7 +273,10 @@ def plot_scan_heatmap(result, output: Optional[str] = None, *, ax=None, curves=N
       ``BifurcationCurve`` objects themselves (fold, period-doubling and Neimark–Sacker
       curves; their columns are matched to the scan's axis names).
     - λ maps use a diverging colour map centred at 0 (red: chaos); failed points are
-      shown black.
+      marked by class (:class:`~floodjax.scan.result.FailureClass`, from the scan's
+      failure record): grey with hatching "left the validity range (capsize)", black
+      "integration failed inside the range (step too coarse)", brown any other failure;
+      a legend below the axes counts them (`failure_legend`).
     - `degrees`: show a spread of an angle state (the model's ``angle_states``, recorded
       in the manifest) in degrees.
 
@@ -281,9 +318,12 @@ def plot_scan_heatmap(result, output: Optional[str] = None, *, ax=None, curves=N
                          vmin=None if norm else vmin, vmax=None if norm else vmax, rasterized=True)
     if colorbar:
         ax.figure.colorbar(mesh, ax=ax, label=label)
+    fleg = _mark_failures(ax, result, xv, yv, failure_legend)
     if curves:
         plot_curves(curves, ax=ax, x_name=xn, y_name=yn)
         ax.legend(loc="upper left", fontsize="x-small")
+        if fleg is not None:
+            ax.add_artist(fleg)
     ax.set_xlim(xv.min(), xv.max()) if xv.size > 1 else None
     ax.set_ylim(yv.min(), yv.max()) if yv.size > 1 else None
     ax.set_xlabel(_plabel(xn))

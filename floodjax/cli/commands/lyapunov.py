@@ -151,14 +151,18 @@ def run(args) -> int:
     ok = summary["status"] == "SUCCESS"
     report = None if (ok or is_map) else failure_report(model, params, u0, args)
     if report is not None:
-        result["failure"] = {"reason": report.reason.name, "time": report.time, "period": report.period,
-                             "state": [float(x) for x in report.state], "message": report.message}
+        # result["failure"] (from the summary): the lanes' own record, classified from the
+        # last valid state; result["explanation"]: the adaptive re-run of explain_failure
+        result["explanation"] = {"reason": report.reason.name, "time": report.time, "period": report.period,
+                                 "state": [float(x) for x in report.state], "message": report.message}
     if args.json:
         print_json(result)
         return 0 if ok else 1
     print(f"Lyapunov spectrum: {summary['status']}")
+    if "failure" in summary:
+        print(f"  where and why: {summary['failure']['message']}")
     if report is not None:
-        print(f"  why: {report.message}")
+        print(f"  re-run with an adaptive check (model.explain_failure): {report.message}")
     for i, lam in enumerate(summary["exponents"]):
         conv = summary["convergence"][i]
         print(f"  λ{i + 1} = {lam: .6f} {summary['units']}   (change over the last half {conv:.1e})")

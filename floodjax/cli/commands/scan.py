@@ -102,12 +102,50 @@ def _use_all_cpu_cores() -> None:
         os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={n}".strip()
 
 
+#: how the summary names each failure class (floodjax.scan.result.FailureClass)
+_CLASS_LABELS = {
+    "LEFT_VALIDITY_RANGE": "left the validity range (capsize)",
+    "STEP_TOO_COARSE": "integration failed inside the range (step too coarse)",
+    "OTHER": "other failures",
+}
+
+
+def _failure_summary(res, model, args, per_point, steps_all: int) -> dict:
+    """The summary's failure entries: counts by class (:meth:`ScanResult.failure_classes`),
+    for each class its first point, the record's message and the ``floodjax lyapunov``
+    command that integrates that point as the scan did and, on failure, explains it
+    (model.explain_failure: an adaptive re-run); ``failed_note`` sums it up."""
+    from ...lyapunov.lanes import REFINE_FACTOR
+    from ...scan.result import FailureClass
+
+    fc = np.asarray(res.failure_class).ravel()  # grid order, as res.points (N,)
+    counts = res.failure_classes()
+    examples = {}
+    for cls in FailureClass:
+        idx = np.nonzero(fc == cls)[0]
+        if not idx.size:
+            continue
+        i = int(idx[0])
+        where = " ".join(f"{n}={float(v[i]):.6g}" for n, v in res.points.items())
+        steps = int(per_point.ravel()[i]) if per_point is not None else int(steps_all)
+        how = f"--steps-per-period {steps}" + (f" --solver {args.solver}" if args.solver else "")
+        cmd = f"floodjax lyapunov --model {model.name} --set {where.replace(' ', ' --set ')} {how}"
+        msg = res.failure_message(i) or "no failure record (the quantity keeps none)"
+        examples[cls.name] = {"point": where, "message": msg, "command": cmd}
+    parts = [f"{v} {_CLASS_LABELS.get(k, k)}" for k, v in counts.items()]
+    first = next(iter(examples.values()))
+    note = (f"{', '.join(parts)} (classified per point from the last valid state, the model's validity range and "
+            f"a re-run of the failed period with {REFINE_FACTOR}x finer steps: see docs/lyapunov.md, "
+            "'Failed points'); "
+            f"'{first['command']}' explains one point (the first failed one here) with an adaptive re-run")
+    return {"failed_by_class": counts, "failed_examples": examples, "failed_note": note}
+
+
 def run(args) -> int:
     _use_all_cpu_cores()
     from ...io import FileFormatError
     from ...scan import LargestExponent, Period, Spectrum, StroboscopicSpread, parameter_scan
     from ...scan.driver import default_axis
-    from ...status import Status
 
     model, params, _ = resolve_model_and_params(args)
     try:
@@ -184,18 +222,9 @@ def run(args) -> int:
         "min": float(np.nanmin(vals)) if np.any(np.isfinite(vals)) else None,
         "max": float(np.nanmax(vals)) if np.any(np.isfinite(vals)) else None,
     }
-    if per_point is not None and res.n_failed:
-        st = np.asarray(res.status).ravel()  # grid order, as res.points (N,)
-        i = int(np.argmax((st != 0) & (st != int(Status.NOT_COMPUTED))))
-        where = " ".join(f"{n}={float(v[i]):.6g}" for n, v in res.points.items())
-        # the explaining command integrates as the scan did at that point
-        how = f"--steps-per-period {int(per_point.ravel()[i])}" + (f" --solver {args.solver}" if args.solver else "")
-        summary["failed_note"] = (
-            "in the box model most failed points are motions that leave its validity range (capsize: the deck "
-            "immerses or |χ| reaches 80°); a few (about 1% of the valid points in the survival check) are "
-            "fixed-step artefacts at the water's section change χ*. The scan does not tell them apart: "
-            f"'floodjax lyapunov --model {model.name} --set {where.replace(' ', ' --set ')} {how}' explains one point "
-            "(the first failed one here)")
+    if res.n_failed:
+        steps = args.steps_per_period if args.quantity in ("lambda1", "spectrum") else quantity.steps_per_period
+        summary.update(_failure_summary(res, model, args, per_point, steps))
     if name == "lambda1":
         summary["fraction_chaotic"] = float(np.mean(vals[np.isfinite(vals)] > 0.01)) if np.any(np.isfinite(vals)) else None
     if args.json:
@@ -203,8 +232,12 @@ def run(args) -> int:
         return 0
     print(f"scan of {args.quantity}: {summary['shape'][0]} × {summary['shape'][1]} points, "
           f"{summary['failed_points']} failed; data in {summary['result_file']}")
-    if "failed_note" in summary:
-        print(f"  failed points: {summary['failed_note']}")
+    if "failed_by_class" in summary:
+        counts = ", ".join(f"{_CLASS_LABELS.get(k, k)} {v}" for k, v in summary["failed_by_class"].items())
+        print(f"  failed points by class: {counts}")
+        for k, ex in summary["failed_examples"].items():
+            print(f"  - {_CLASS_LABELS.get(k, k)}, e.g. at {ex['point']}: {ex['message']}")
+            print(f"    explain this point: {ex['command']}")
     if summary["computed_points"]:
         print(f"  computed {summary['computed_points']} points in {summary['elapsed_s']:.1f} s "
               f"({summary['points_per_s']:.0f} points/s)")
