@@ -38,13 +38,63 @@ from __future__ import annotations
 import math
 from typing import Callable, Optional
 
+import equinox as eqx
+import jax
 import numpy as np
 
 from ..models.base import FailureReason
-from .lanes import REFINE_FACTOR
+from .lanes import REFINE_FACTOR, LaneFailures, LaneIntegrator
 from ..status import Status
 
-__all__ = ["classify_lane_failures", "describe_failure"]
+__all__ = ["classify_lane_failures", "describe_failure", "explain_lane_failures"]
+
+#: lanes per call of the compiled location pass (the failed lanes of a batch are packed
+#: into calls of this many, padded: one compilation whatever the batch size)
+LOCATE_LANES = 16
+
+
+@eqx.filter_jit
+def _locate_jit(system: LaneIntegrator, params, period, start):
+    return system.locate_failures(params, LaneFailures(period, start, start))
+
+
+def locate_lane_failures(system: LaneIntegrator, params, period, start) -> dict:
+    """:meth:`LaneIntegrator.locate_failures` of the failed lanes of a batch, outside the
+    kernel that integrated them (compiled apart, and only when a lane failed: the kernels
+    themselves carry only the period-granular record), points first.
+
+    **Arguments**: `system` the lane integrator that ran the batch; `params` its
+    parameters (numpy leaves () or (N,)); `period` (N,) and `start` (n, N) the kernel's
+    record (:class:`~floodjax.lyapunov.lanes.LaneFailures`).
+
+    **Returns** the record of :meth:`~LaneIntegrator.locate_failures` with the points
+    first (``state``, ``next``, ``rate``: (N, n))."""
+    period = np.asarray(period).astype(np.int32)
+    start = np.asarray(start, dtype=float)
+    n, N = start.shape
+    out = {"period": np.full(N, -1, np.int32), "time": np.full(N, np.nan), "state": np.full((N, n), np.nan),
+           "next": np.full((N, n), np.nan), "rate": np.full((N, n), np.nan), "step": np.full(N, np.nan),
+           "confirmed": np.zeros(N, bool)}
+    idx = np.nonzero(period >= 0)[0]
+    for g in range(0, idx.size, LOCATE_LANES):
+        grp = idx[g:g + LOCATE_LANES]
+        sel = np.concatenate([grp, np.full(LOCATE_LANES - grp.size, grp[-1])])
+        p_sel = jax.tree_util.tree_map(lambda x: x if np.ndim(x) == 0 else np.asarray(x)[sel], params)
+        rec = _locate_jit(system, p_sel, period[sel], start[:, sel])
+        k = grp.size
+        for name, v in rec.items():
+            v = np.asarray(v)
+            out[name][grp] = (v.T if v.ndim == 2 else v)[:k]
+    return out
+
+
+def explain_lane_failures(system: LaneIntegrator, model, params, params_of: Callable[[int], object], status,
+                          period, start) -> dict:
+    """Locate (:func:`locate_lane_failures`) and classify (:func:`classify_lane_failures`)
+    the failed lanes of a batch from the kernel's record (`period` (N,), `start` (n, N));
+    returns the dict of :func:`classify_lane_failures`."""
+    rec = locate_lane_failures(system, params, period, start)
+    return classify_lane_failures(model, params_of, status, rec)
 
 #: how many steps at its current rate a last valid state may lie from the validity edge
 #: to count as leaving it (chosen: the stages of one step reach up to one step ahead)

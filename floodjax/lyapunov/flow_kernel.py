@@ -21,7 +21,7 @@ from jaxtyping import ArrayLike
 
 from ..models.base import AbstractFlowModel, AbstractParams, as_real_array, params_are_concrete
 from ..status import Status, raise_if_failed
-from .failures import classify_lane_failures
+from .failures import explain_lane_failures
 from .lanes import LaneIntegrator, batch_size, lane_integrator_from_options
 from .options import LyapunovOptions, history_blocks
 from .qr import reorthonormalize
@@ -37,9 +37,9 @@ def flow_spectrum_lanes(system: LaneIntegrator, params, u0, *, k: int, n_transie
     `params` leaves () or (B,), `u0` (n, B). Returns a dict with ``exponents`` (k, B),
     ``history`` (H, k, B), ``history_periods`` (H,), ``state`` (n, B), ``status`` (B,),
     ``interval`` () or (B,), with `divergence` ``mean_divergence`` (B,), and
-    ``failure``: where failed lanes failed (:meth:`LaneIntegrator.locate_failures`; the
-    reason is decided on the host by
-    :func:`~floodjax.lyapunov.failures.classify_lane_failures`).
+    ``failure``: the lanes' period-granular failure record, ``period`` (B,) and
+    ``start`` (n, B) (:class:`~floodjax.lyapunov.lanes.LaneFailures`; located and
+    classified on the host by :func:`~floodjax.lyapunov.failures.explain_lane_failures`).
     """
     n, B = u0.shape
     tau, h = system.period_and_step(params)
@@ -92,7 +92,7 @@ def flow_spectrum_lanes(system: LaneIntegrator, params, u0, *, k: int, n_transie
     exps = jnp.where(finite, exps, jnp.nan)
     history = jnp.where(finite, history, jnp.nan)
     out = dict(exponents=exps, history=history, history_periods=periods, state=u, status=status, interval=tau,
-               failure=system.locate_failures(params, fail))
+               failure={"period": fail.period, "start": fail.start})
     if divergence:
         out["mean_divergence"] = jnp.where(finite, d / (n_average * tau_b), jnp.nan)
     return out
@@ -107,7 +107,6 @@ def _spectrum_jit(system, params, u0, k, n_transient, n_align, n_average, histor
     # lanes-last kernel output -> points-first arrays
     for name in ("exponents", "history", "state"):
         out[name] = jnp.moveaxis(out[name], -1, 0)
-    out["failure"] = {k: jnp.moveaxis(v, -1, 0) for k, v in out["failure"].items()}
     out["interval"] = jnp.broadcast_to(out["interval"], out["status"].shape)
     return out
 
@@ -204,7 +203,8 @@ def lyapunov_spectrum(
         "steps_per_period": options.steps_per_period,
     }
     out = jax.tree_util.tree_map(np.asarray, out)
-    out.update(classify_lane_failures(model, point_params(pb, batched), out["status"], out["failure"]))
+    out.update(explain_lane_failures(system, model, jax.tree_util.tree_map(np.asarray, pb), point_params(pb, batched),
+                                     out["status"], out["failure"]["period"], out["failure"]["start"]))
     res = _to_result(out, model, batched, stats)
     if throw and not batched:
         raise_if_failed(res.status, f"lyapunov_spectrum({type(model).__name__})")

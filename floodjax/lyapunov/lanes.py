@@ -375,7 +375,7 @@ class LaneIntegrator(eqx.Module):
                     x_l = jnp.where(newly[None], u, x_l)
                     f_l = jnp.where(newly[None], f_p, f_l)
                     found = found | ~valid
-                    u1 = rk_step(field, t, u, hp, params, tab)
+                    u1 = rk_step(field, t, u, hp, params, tab, rolled=True)  # run once: cheap to compile
                     return (jnp.where(found[None], u, u1), found, t_l, u_l, x_l, f_l, u, f, t_begin + j * hp)
 
                 # j == n_steps only checks the state the last step reached

@@ -21,7 +21,7 @@ from ..lyapunov.flow_kernel import default_state
 from ..models.base import AbstractFlowModel, AbstractMapModel, AbstractParams, as_real_array
 from ..status import FloodjaxError, Status
 from .quantities import ScanQuantity, make_quantity
-from ..lyapunov.failures import classify_lane_failures
+from ..lyapunov.failures import explain_lane_failures
 from .result import FAILURE_FIELDS, FORMAT, FORMAT_VERSION, ScanResult, assemble, empty_failure
 from .sharding import agree_on_done, any_process, broadcast_from_writer, check_devices, gather, is_writer, make_mesh, put
 from .store import ChunkLayout, ChunkStore, chunk_order
@@ -234,20 +234,21 @@ class _Chunks:
             ub = jnp.asarray(ub)
         return base.replace(**pvals), ub
 
-    def collect(self, c: int, out: dict) -> dict:
+    def collect(self, c: int, out: dict, system=None) -> dict:
         """The chunk's outputs as host arrays (points first, padding dropped), stored."""
         lo, hi = self.layout.bounds(c)
         data = {k: np.moveaxis(gather(out[k]), -1, 0)[: hi - lo] for k in self.outputs}
         data["status"] = gather(out["status"]).astype(np.int32)[: hi - lo]
         data["index"] = np.arange(lo, hi)
         if self.failure:
-            rec = {k: np.moveaxis(gather(v), -1, 0)[: hi - lo] for k, v in out["failure"].items()}
+            period = gather(out["failure"]["period"])[: hi - lo]
+            start = gather(out["failure"]["start"])[:, : hi - lo]
 
             def params_of(i):
                 return self.base.replace(**{k: float(v[lo + i]) for k, v in self.pts.items()})
 
-            cls = classify_lane_failures(self.model, params_of, data["status"], rec)
-            data.update(cls)
+            pnp = jax.tree_util.tree_map(np.asarray, self.base.replace(**{k: v[lo:hi] for k, v in self.pts.items()}))
+            data.update(explain_lane_failures(system, self.model, pnp, params_of, data["status"], period, start))
         self.put(c, data)
         return data
 
@@ -430,7 +431,10 @@ def parameter_scan(
             if sorted_steps is not None:
                 lo, hi = layout.bounds(c)
                 kernel = _Kernel(model, quantity, jnp.asarray(int(sorted_steps[lo:hi].max()), jnp.int32))
-            data = chunks.collect(c, _run_kernel(kernel, *chunks.inputs(c, base)))
+            system = None
+            if failures:
+                system = quantity.lane_integrator(model, None if kernel.steps is None else kernel.steps)
+            data = chunks.collect(c, _run_kernel(kernel, *chunks.inputs(c, base)), system)
             if store is not None:
                 store.save_chunk(c, data)
             lo, hi = layout.bounds(c)

@@ -38,11 +38,19 @@ class ScanQuantity(eqx.Module):
     #: :func:`~floodjax.scan.parameter_scan` can then give every chunk its own steps per
     #: period (its `steps_per_period` argument)
     variable_steps: ClassVar[bool] = False
-    #: whether the kernel of a flow model also returns ``failure``, the lanes' failure
-    #: record (:meth:`floodjax.lyapunov.LaneIntegrator.locate_failures`): the scan then
-    #: classifies its failed points (:func:`floodjax.lyapunov.failures.classify_lane_failures`)
-    #: and keeps where and why they failed (:attr:`ScanResult.failure`)
+    #: whether the kernel of a flow model also returns ``failure``, the lanes'
+    #: period-granular failure record (``period`` (B,), ``start`` (n, B):
+    #: :class:`floodjax.lyapunov.lanes.LaneFailures`), and :meth:`lane_integrator` the
+    #: integrator that ran them: the scan then locates and classifies its failed points
+    #: (:func:`floodjax.lyapunov.failures.explain_lane_failures`) and keeps where and why
+    #: they failed (:attr:`ScanResult.failure`)
     records_failures: ClassVar[bool] = False
+
+    def lane_integrator(self, model, steps_per_period=None):
+        """The :class:`~floodjax.lyapunov.LaneIntegrator` the kernel runs (at
+        `steps_per_period`, a chunk's count, when given): for quantities that record
+        failures."""
+        raise NotImplementedError(f"{type(self).__name__} records no lane failures")
 
     def outputs(self, n: int) -> dict:
         raise NotImplementedError
@@ -162,6 +170,9 @@ class Spectrum(ScanQuantity):
             res["mean_divergence"] = out["mean_divergence"]
         return res
 
+    def lane_integrator(self, model, steps_per_period=None):
+        return lane_integrator_from_options(model, self.options, steps_per_period)
+
     def n_steps(self, model) -> int:
         return _spectrum_steps(model, self.options)
 
@@ -206,6 +217,9 @@ class LargestExponent(ScanQuantity):
             res["failure"] = out["failure"]
         return res
 
+    def lane_integrator(self, model, steps_per_period=None):
+        return lane_integrator_from_options(model, self.options, steps_per_period)
+
     def n_steps(self, model) -> int:
         return _spectrum_steps(model, self.options)
 
@@ -226,13 +240,15 @@ class _Strobe(ScanQuantity):
     def __check_init__(self):
         self._check_common()
 
+    def lane_integrator(self, model, steps_per_period=None):
+        return make_lane_integrator(model, steps_per_period=self.steps_per_period, solver=self.solver, t0=self.t0,
+                                    max_abs_state=self.max_abs_state)
+
     def _samples(self, model, params, u0):
         if not isinstance(model, AbstractFlowModel) or model.forcing_frequency(model.default_params()) is None:
             raise ValueError(f"{self.name} needs a periodically forced flow model")
-        system = make_lane_integrator(model, steps_per_period=self.steps_per_period, solver=self.solver, t0=self.t0,
-                                      max_abs_state=self.max_abs_state)
-        s, fail = system.stroboscopic_tracked(params, u0, self.n_transient, self.n_samples)
-        return s, system.locate_failures(params, fail)
+        s, fail = self.lane_integrator(model).stroboscopic_tracked(params, u0, self.n_transient, self.n_samples)
+        return s, {"period": fail.period, "start": fail.start}
 
     def n_steps(self, model) -> int:
         return (self.n_transient + self.n_samples - 1) * self.steps_per_period
