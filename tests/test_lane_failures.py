@@ -150,27 +150,33 @@ def test_field_undefined_beyond_the_validity_edge_is_left_validity_range_and_hea
     assert "failure" not in single.summary() and single.failure_message() == ""
 
 
+@pytest.mark.slow
 def test_box_ship_capsize_is_left_validity_range_within_a_period_of_the_adaptive_one():
     """The box ship at Ω = 2.4 rad/s, A1 = 0.8 s⁻² (near its roll resonance, 2.65 rad/s)
-    from rest capsizes: adaptive Dopri8 (rtol = atol = 1e-10, explain_failure) leaves the
-    validity range (|φ| reaches the deck-immersion angle) in the third forcing period.
-    The fixed-step lane (the scan's step: crossing_steps_per_period, Tsit5) is classed
-    LEFT_VALIDITY_RANGE, its failure time within one forcing period (2.62 s) of the
-    adaptive one and its last valid state within 10 % of the deck angle. In the same
-    batch a healthy point (Ω = 3.5, A1 = 0.2) has no failure record."""
+    from rest capsizes: adaptive Dopri8 (floodjax.simulate, rtol = atol = 1e-10, saved 100
+    times per period) leaves the validity range (|φ| reaches the deck-immersion angle)
+    in the third forcing period. The fixed-step lane (the scan's step:
+    crossing_steps_per_period, Tsit5; λ1 only) is classed LEFT_VALIDITY_RANGE, its failure
+    time within one forcing period (2.62 s) of the adaptive one and its last valid state
+    within 10 % of the deck angle. In the same batch a healthy point (Ω = 3.5, A1 = 0.2)
+    has no failure record. (~10–30 s: two box compilations.)"""
     m = fj.BoxShip()
     p = m.default_params(Omega=2.4, A1=0.8)
-    rep = m.explain_failure(p, np.asarray(m.rest_state(p)), n_periods=5)
-    assert rep.reason == FailureReason.OUTSIDE_VALIDITY
     T = 2 * math.pi / 2.4
+    tr = fj.simulate(m, p, m.rest_state(p), n_periods=5, n_save=501)
+    us, ts = np.asarray(tr.us), np.asarray(tr.ts)
+    deck = m.deck_immersion_angle(p)
+    bad = ~np.isfinite(us).all(axis=1) | (np.abs(us[:, 0]) >= deck) | (np.abs(us[:, 1]) >= math.radians(80))
+    assert bad.any()
+    t_adaptive = float(ts[np.argmax(bad) - 1])
+    assert 2 * T < t_adaptive < 3 * T
     steps = int(m.crossing_steps_per_period(p, np.array([2.4]))[0])
     opts = LyapunovOptions(n_transient=4, n_align=1, n_average=2, steps_per_period=steps, solver=diffrax.Tsit5(),
-                           divergence=False)
+                           n_exponents=1, divergence=False)
     pb = p.replace(Omega=jnp.array([2.4, 3.5]), A1=jnp.array([0.8, 0.2]))
     res = lyapunov_spectrum(m, pb, options=opts)
     np.testing.assert_array_equal(res.status, [Status.LEFT_VALIDITY_RANGE, Status.SUCCESS])
-    assert abs(float(res.failure_time[0]) - rep.time) < T
-    deck = m.deck_immersion_angle(p)
+    assert abs(float(res.failure_time[0]) - t_adaptive) < T
     assert 0.9 * deck <= abs(float(res.failure_state[0, 0])) < deck
     assert int(res.failure_period[1]) == -1
 

@@ -124,17 +124,20 @@ class ValidityRange(NamedTuple):
 
 
 class FailureReason(enum.IntEnum):
-    """Why an integration of a flow model failed (:meth:`AbstractFlowModel.explain_failure`)."""
+    """Why an integration of a flow model failed (:meth:`AbstractFlowModel.explain_failure`:
+    checked with adaptive steps; the fixed-step lanes' record,
+    :mod:`floodjax.lyapunov.failures`: checked with 8× finer fixed steps)."""
 
-    #: the integration did not fail where it was re-run
+    #: the integration did not fail where it was re-run (for the lanes: the point is healthy)
     NONE = 0
-    #: the fixed steps are too coarse: the same interval integrated with adaptive steps
-    #: stays finite and inside the model's range of validity
+    #: the fixed steps are too coarse: the same interval integrated with adaptive (or
+    #: finer fixed) steps stays finite and inside the model's range of validity
     STEP_TOO_COARSE = 1
     #: the motion itself leaves the model's range of validity (e.g. capsize or deck
-    #: immersion): adaptive steps leave it too
+    #: immersion): adaptive (or finer) steps leave it too
     OUTSIDE_VALIDITY = 2
-    #: the solution blows up with adaptive steps as well, inside the range of validity
+    #: the solution blows up with adaptive (or finer) steps as well, inside the range of
+    #: validity
     BLOW_UP = 3
 
 
