@@ -411,6 +411,48 @@ class LaneIntegrator(eqx.Module):
 
         return jax.lax.cond(jnp.any(failed), locate, healthy, None)
 
+    def run(self, params, u, n: int, forcing=None):
+        """`n` periods of the state alone from `u` (n_state, B); returns the final
+        (guarded) state."""
+        if n == 0:
+            return u
+        tau, h = self.period_and_step(params)
+        if forcing is None:
+            forcing = self.forcing(params, u)
+        field = self.state_field(params, h, forcing)
+
+        def body(u, _):
+            return self.guard(self.advance(field, u, params, h, forcing)), None
+
+        u, _ = jax.lax.scan(body, u, None, length=n)
+        return u
+
+    def samples(self, params, u, n: int, forcing=None):
+        """`n` stroboscopic samples u(t0 + m τ), m = 1..n, from u(t0) = `u`:
+        array (n, n_state, B)."""
+        tau, h = self.period_and_step(params)
+        if forcing is None:
+            forcing = self.forcing(params, u)
+        field = self.state_field(params, h, forcing)
+
+        def body(u, _):
+            u = self.guard(self.advance(field, u, params, h, forcing))
+            return u, u
+
+        _, us = jax.lax.scan(body, u, None, length=n)
+        return us
+
+    def stroboscopic(self, params, u0, n_transient: int, n_samples: int):
+        """The stroboscopic sampler: `n_samples` samples after `n_transient` periods,
+        (n_samples, n_state, B); sample 0 is the state after the transient (`u0` itself
+        when `n_transient` is 0), sample m the state m periods later."""
+        forcing = self.forcing(params, u0)
+        u = self.run(params, u0, n_transient, forcing)
+        if n_samples == 1:
+            return u[None]
+        rest = self.samples(params, u, n_samples - 1, forcing)
+        return jnp.concatenate([u[None], rest], axis=0)
+
 
 def make_lane_integrator(
     model: AbstractFlowModel,
