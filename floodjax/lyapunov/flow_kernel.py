@@ -195,6 +195,11 @@ def lyapunov_spectrum(
         options.history_points, options.divergence,
     )
     out = jax.block_until_ready(out)
+    # failed lanes: located (compiled apart, only when some failed) and classified
+    rec = out.pop("failure")
+    cls = explain_lane_failures(system, model, jax.tree_util.tree_map(np.asarray, pb), point_params(pb, batched),
+                                np.asarray(out["status"]), np.asarray(rec["period"]), np.asarray(rec["start"]))
+    out.update(cls, status=jnp.asarray(cls["status"]))
     stats = {
         "wall_time_s": time.perf_counter() - t_start,
         "n_points": Bn,
@@ -202,12 +207,10 @@ def lyapunov_spectrum(
         "n_steps": options.n_periods * options.steps_per_period,
         "steps_per_period": options.steps_per_period,
     }
-    out = jax.tree_util.tree_map(np.asarray, out)
-    out.update(explain_lane_failures(system, model, jax.tree_util.tree_map(np.asarray, pb), point_params(pb, batched),
-                                     out["status"], out["failure"]["period"], out["failure"]["start"]))
     res = _to_result(out, model, batched, stats)
     if throw and not batched:
-        raise_if_failed(res.status, f"lyapunov_spectrum({type(model).__name__})")
+        why = res.failure_message()
+        raise_if_failed(res.status, f"lyapunov_spectrum({type(model).__name__})" + (f" ({why})" if why else ""))
     return res
 
 

@@ -232,6 +232,15 @@ FAILURE_MARKS = {
 }
 
 
+def _edges(v):
+    """Cell edges around the centres `v` (what pcolormesh's shading="nearest" uses)."""
+    v = np.asarray(v, dtype=float)
+    if v.size == 1:
+        return np.array([v[0] - 0.5, v[0] + 0.5])
+    mid = 0.5 * (v[1:] + v[:-1])
+    return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
+
+
 def _mark_failures(ax, result, xv, yv, legend: bool):
     """Paint the failed points of a grid scan by failure class; returns the legend (or
     ``None``)."""
@@ -244,13 +253,13 @@ def _mark_failures(ax, result, xv, yv, legend: bool):
         sel = fc == code
         if not np.any(sel):
             continue
-        Z = np.where(sel, 1.0, np.nan)
-        m = ax.pcolormesh(xv, yv, np.ma.masked_invalid(Z), shading="nearest",
-                          cmap=mcolors.ListedColormap([colour]), vmin=0.0, vmax=2.0, rasterized=True)
-        if hatch:
-            m.set_hatch(hatch)
-            m.set_edgecolor("0.25")
-            m.set_linewidth(0.0)
+        Z = np.ma.masked_invalid(np.where(sel, 1.0, np.nan))
+        cmap = mcolors.ListedColormap([colour])
+        if hatch:  # a PolyCollection (pcolor) draws hatching, a QuadMesh does not
+            ax.pcolor(_edges(xv), _edges(yv), Z, cmap=cmap, vmin=0.0, vmax=2.0, hatch=hatch, edgecolor="0.25",
+                      linewidth=0.0)
+        else:
+            ax.pcolormesh(xv, yv, Z, shading="nearest", cmap=cmap, vmin=0.0, vmax=2.0, rasterized=True)
         handles.append(Patch(facecolor=colour, hatch=hatch, edgecolor="0.25", label=f"{label}: {int(sel.sum())}"))
     if not (legend and handles):
         return None

@@ -267,8 +267,10 @@ def _raise_on_failures(res: ScanResult, model) -> None:
     if bad.size:
         i = int(bad[0])
         where = ", ".join(f"{k}={float(v[i]):g}" for k, v in res.points.items())
+        why = res.failure_message(i)
+        classes = ", ".join(f"{v} {k}" for k, v in res.failure_classes().items())
         raise FloodjaxError(st[i], f"parameter_scan({type(model).__name__}): {bad.size} of {st.size} points "
-                                   f"failed, the first at {where}")
+                                   f"failed, the first at {where} (classes: {classes}" + (f"; {why})" if why else ")"))
 
 
 # ============================================================================ scan
