@@ -30,7 +30,10 @@ and the model's forcing (its hook :meth:`~floodjax.models.base.AbstractFlowModel
 is tabulated once per phase of the step grid (:class:`ForcingTable`).
 
 **Failures.** A lane whose state becomes non-finite or exceeds `max_abs_state` is
-frozen at NaN and reported with ``Status.NONFINITE``; the other lanes are not affected.
+frozen at NaN with a failure status; the other lanes are not affected. Where (period,
+time, last valid state) and why (a too-coarse step, the motion leaving the model's range
+of validity: ``Status.LEFT_VALIDITY_RANGE``, a blow-up) are on the result
+(:mod:`~floodjax.lyapunov.failures`).
 
 **Maps.** :func:`map_lyapunov_spectrum` does the same for a map u ↦ T(u, p): a floodjax
 map model, a map in floodjax's protocol ``T(u, params) -> (u_next, status)`` (e.g.
@@ -44,7 +47,8 @@ map model, a map in floodjax's protocol ``T(u, params) -> (u_next, status)`` (e.
 spectrum from data), :mod:`~floodjax.lyapunov.lanes` (the lane integrator that the
 sweeps and scans use too), :mod:`~floodjax.lyapunov.timesplit` (the jaxpr splitter, the
 fallback forcing table), :mod:`~floodjax.lyapunov.flow_kernel` and
-:mod:`~floodjax.lyapunov.map_kernel` (the two kernels and their entry points).
+:mod:`~floodjax.lyapunov.map_kernel` (the two kernels and their entry points),
+:mod:`~floodjax.lyapunov.failures` (where and why a lane failed).
 
 References: G. Benettin, L. Galgani, A. Giorgilli & J.-M. Strelcyn (1980), Meccanica 15,
 9–30; I. Shimada & T. Nagashima (1979), Prog. Theor. Phys. 61, 1605–1616; reference

@@ -31,7 +31,9 @@ runs on every host, each chunk is sharded over the global mesh, and process 0 wr
 the files (see docs/lyapunov.md).
 
 **Failures.** A point whose integration blows up gets NaN and a failure status; the
-scan goes on (``throw=True`` raises at the end).
+scan goes on (``throw=True`` raises at the end). For flows the result keeps where and
+why each point failed (:attr:`ScanResult.failure`, :meth:`ScanResult.failure_classes`,
+:meth:`ScanResult.failure_message`; :mod:`floodjax.lyapunov.failures`).
 
 **Files.** :mod:`~floodjax.scan.quantities` (what is computed per point),
 :mod:`~floodjax.scan.driver` (:func:`parameter_scan`), :mod:`~floodjax.scan.store` (the
