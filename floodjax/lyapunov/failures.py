@@ -200,7 +200,8 @@ def describe_failure(reason, period, time, state, *, state_names=(), angle_state
         return (f"the fixed-step integration became non-finite (or beyond max_abs_state) {where}, inside the "
                 f"model's range of validity; the same period with {finer} stays finite: the step is too "
                 f"coarse for this motion (e.g. a step across a switch of the model's geometry, or the fast "
-                f"sloshing mode); try more steps per period (steps_per_period={more}, --steps-per-period {more})")
+                f"sloshing mode); try more steps per period (up to {REFINE_FACTOR}×: steps_per_period={more}, "
+                f"--steps-per-period {more}, integrates this period)")
     if reason == FailureReason.OUTSIDE_VALIDITY:
         return (f"the motion left the model's range of validity {where} (model.validity_range; e.g. a capsize: "
                 f"the deck immerses), with {finer} as well; the model is undefined there and no integrator "
