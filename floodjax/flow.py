@@ -304,17 +304,110 @@ def _rk_step_rolled(f, t, y, h, args, tab: _Tableau, *, with_error: bool = False
     return y1
 
 
-def fixed_step_solve(f, t0, t1, y0, args, n_steps: int, tab: _Tableau, *, rolled: bool = False):
+class Switch(NamedTuple):
+    """A switching surface g(u) = 0 across which a vector field jumps, for
+    :func:`fixed_step_solve` (built from a model by :func:`model_switch`).
+
+    **Fields**
+
+    - `g`: ``g(u, args) -> scalar``, the switching function (smooth near the surface).
+    - `field_on_side`: ``field_on_side(t, u, args, side) -> du/dt``, the smooth extension
+      of the field of the side ``side`` (a traced bool: True for g > 0) to states near the
+      surface on either side.
+    """
+
+    g: object
+    field_on_side: object
+
+
+def model_switch(model: AbstractFlowModel, u, params) -> Optional[Switch]:
+    """The :class:`Switch` of a model that declares a switching surface
+    (:meth:`~floodjax.models.base.AbstractFlowModel.switching_function` returns a value),
+    ``None`` for a model with a continuous field (decided when tracing: nothing is
+    computed, and the solve is the same program as without the hook)."""
+    if model.switching_function(u, params) is None:
+        return None
+    return Switch(model.switching_function, model.vector_field_on_side)
+
+
+#: Newton iterations that locate a switch inside a step (:func:`fixed_step_solve`): a fixed
+#: count, so the located step is a smooth traceable function of the state. Each contracts
+#: the error of the crossing time by O(h^p) (p the method's order), the same for its
+#: derivatives: 3 reach round-off at the step sizes continuation uses (tests/test_event_switch.py).
+SWITCH_NEWTON_ITERATIONS = 3
+
+
+def _switch_step(sw: Switch, t, y, h, args, tab: _Tableau, rolled: bool):
+    """One fixed step of length `h` that locates a crossing of ``sw.g = 0`` (see
+    :func:`fixed_step_solve`)."""
+    g0 = sw.g(y, args)
+    side0 = g0 > 0
+
+    def f0(tt, yy, a):
+        return sw.field_on_side(tt, yy, a, side0)
+
+    def f1(tt, yy, a):
+        return sw.field_on_side(tt, yy, a, ~side0)
+
+    y1 = rk_step(f0, t, y, h, args, tab, rolled=rolled)
+    g1 = sw.g(y1, args)
+
+    def crossing(y1):
+        # Newton on G(τ) = g(Φ_τ(y)) with G'(τ) ≈ ∇g · f(Φ_τ(y)) (exact to O(τ^p)), from
+        # the secant of the whole step; the sub-steps with their stages in a loop (rolled:
+        # unrolled, the five steps of this branch and their derivatives take minutes to
+        # compile for Dopri8)
+        def newton(_, tau):
+            yt = rk_step(f0, t, y, tau, args, tab, rolled=True)
+            gt, dg = jax.jvp(lambda u: sw.g(u, args), (yt,), (f0(t + tau, yt, args),))
+            return jnp.clip(tau - gt / jnp.where(dg == 0, 1.0, dg), 0.0, h)
+
+        tau = h * jnp.clip(g0 / jnp.where(g0 == g1, 1.0, g0 - g1), 0.0, 1.0)
+        tau = jax.lax.fori_loop(0, SWITCH_NEWTON_ITERATIONS, newton, tau)
+        yc = rk_step(f0, t, y, tau, args, tab, rolled=True)
+        return rk_step(f1, t + tau, yc, h - tau, args, tab, rolled=True)
+
+    return jax.lax.cond(side0 != (g1 > 0), crossing, lambda y1: y1, y1)
+
+
+def fixed_step_solve(
+    f, t0, t1, y0, args, n_steps: int, tab: _Tableau, *, rolled: bool = False, switch: Optional[Switch] = None
+):
     """Integrate ``y' = f(t, y, args)`` from t0 to t1 in ``n_steps`` equal steps; return y(t1).
 
     Pure and traceable (``lax.scan``); forward- and reverse-mode differentiable. The step
     boundaries are ``t0 + k (t1 − t0)/n_steps``. `rolled`: the stages of each step in a
     loop (:func:`rk_step`, ``rolled=True``).
+
+    `switch` (a :class:`Switch`, from :func:`model_switch`; ``None``: a continuous field,
+    the plain steps): the field jumps where g(y) = 0 changes sign. Every step then
+    integrates the smooth extension of the field of the side it starts on
+    (``switch.field_on_side``, side g(y0) > 0), and a step whose end state has the other
+    sign of g is redone (``lax.cond``: a step that crosses nothing costs one step) as two
+    sub-steps of the same method: the first of length τ, ending on the surface, τ from
+    :data:`SWITCH_NEWTON_ITERATIONS` Newton iterations on g(step(y0, τ)) = 0 started from
+    the secant of the whole step; the second of length h − τ with the field of the other
+    side. Each sub-step sees a smooth field, so the map keeps the method's order across
+    the switch (without the event it is first order there: a stage on the wrong side
+    contributes an O(1) error of its field times h), and the derivatives of the located τ
+    (the implicit function theorem through the fixed Newton count) give forward- and
+    reverse-mode derivatives the saltation term S = I + (f⁺ − f⁻) ∇gᵀ / (∇g · f⁻) of the
+    flow's Jacobian (Aizerman & Gantmacher 1958; Müller 1995, *Int. J. Non-Linear Mech.*
+    30, 611; Leine & Nijmeijer 2004, *Dynamics and Bifurcations of Non-Smooth Mechanical
+    Systems*, §2.5) without any model code for it. A crossing step costs about
+    :data:`SWITCH_NEWTON_ITERATIONS` + 3 steps. Not detected: a step that crosses the
+    surface twice (a grazing pass within one step: it is integrated with the extension of
+    the start side's field, an error that vanishes with the time spent across), and, under
+    ``vmap`` over states, the ``lax.cond`` becomes a select that runs both branches.
     """
     h = (t1 - t0) / n_steps
 
-    def body(y, k):
-        return rk_step(f, t0 + k * h, y, h, args, tab, rolled=rolled), None
+    if switch is None:
+        def body(y, k):
+            return rk_step(f, t0 + k * h, y, h, args, tab, rolled=rolled), None
+    else:
+        def body(y, k):
+            return _switch_step(switch, t0 + k * h, y, h, args, tab, rolled), None
 
     y1, _ = jax.lax.scan(body, y0, jnp.arange(n_steps, dtype=jnp.float64))
     return y1
@@ -470,7 +563,8 @@ def integrate(
         if n_fixed_steps is None:
             raise ValueError("fixed-step integration needs n_fixed_steps")
         if tab is not None:
-            u1 = fixed_step_solve(model.vector_field, t0, t1, u0, params, n_fixed_steps, tab, rolled=options.rolled)
+            u1 = fixed_step_solve(model.vector_field, t0, t1, u0, params, n_fixed_steps, tab, rolled=options.rolled,
+                                  switch=model_switch(model, u0, params))
             status = jnp.where(jnp.all(jnp.isfinite(u1)), Status.SUCCESS, Status.NONFINITE).astype(jnp.int32)
             return jnp.where(status == Status.SUCCESS, u1, jnp.nan), status
     elif (

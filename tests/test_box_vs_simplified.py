@@ -19,7 +19,7 @@ import pytest
 
 import floodjax as fj
 from floodjax.continuation import BifurcationKind, check_half_period_symmetry, extended, half_period_map
-from floodjax.flow import IntegratorOptions, integrate
+from floodjax.flow import IntegratorOptions, explicit_tableau, fixed_step_solve, integrate
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "box_vs_simplified_fig10b.py"
 
@@ -186,7 +186,10 @@ def test_forward_mode_jacobian_misses_the_saltation_at_chi_star():
     adaptive = IntegratorOptions(rtol=1e-13, atol=1e-13)
     fixed = IntegratorOptions(steps_per_period=20, rolled=True)
     flow = jax.jit(lambda u: integrate(box, p, u, 0.0, dt, options=adaptive)[0])
-    jac_fixed = jax.jit(jax.jacfwd(lambda u: integrate(box, p, u, 0.0, dt, options=fixed, n_fixed_steps=4)[0]))
+    # the plain fixed steps (no event: floodjax's maps locate the switch, tests/test_event_switch.py)
+    tab = explicit_tableau(fixed.solver)
+    jac_fixed = jax.jit(jax.jacfwd(lambda u: fixed_step_solve(box.vector_field, 0.0, dt, u, p, 4, tab, rolled=True)))
+    jac_event = jax.jit(jax.jacfwd(lambda u: integrate(box, p, u, 0.0, dt, options=fixed, n_fixed_steps=4)[0]))
 
     def jac_true(u, h=1e-7):
         return np.stack([(np.asarray(flow(u + h * e)) - np.asarray(flow(u - h * e))) / (2 * h) for e in np.eye(4)], 1)
@@ -200,5 +203,8 @@ def test_forward_mode_jacobian_misses_the_saltation_at_chi_star():
     assert abs(D[3, 1] - jump[3]) < 0.01 * abs(jump[3])
     D[3, 1] = 0.0
     assert np.max(np.abs(D)) < 2e-3
+    # with the event located in the fixed steps the Jacobian is the true one (to the
+    # differences' error, ~1e-6: measured 2e-7)
+    assert np.max(np.abs(J - np.asarray(jac_event(u_cross)))) < 1e-5
     u_away = u_cross.at[1].set(chi_s - 5e-3)  # moves 1e-4 rad: stays below χ*
     assert np.max(np.abs(jac_true(u_away) - np.asarray(jac_fixed(u_away)))) < 1e-6

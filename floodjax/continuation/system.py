@@ -51,7 +51,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..compilation_cache import persistent_filter_jit, stable_key
-from ..flow import IntegratorOptions, explicit_tableau, fixed_step_solve, integrate
+from ..flow import IntegratorOptions, explicit_tableau, fixed_step_solve, integrate, model_switch
 from ..models.base import AbstractFlowModel, AbstractMapModel, AbstractParams
 from ..poincare import _with_status, iterate, make_map, resolve_period
 from ..status import Status
@@ -285,7 +285,8 @@ def half_period_map(model: AbstractFlowModel, *, options: Optional[IntegratorOpt
 def _rolled_flow_map(model, opts: IntegratorOptions, t0: float, fraction: float, sign: int):
     """sign·φ_{t0 → t0 + fraction·2π/Ω} with the fixed-step tableau of `opts` and the
     stages of each step in a loop (:func:`floodjax.flow.fixed_step_solve`,
-    ``rolled=True``); None for adaptive options or solvers without a tableau."""
+    ``rolled=True``; a switching surface of the model located in the steps as in
+    :func:`floodjax.flow.integrate`); None for adaptive options or solvers without a tableau."""
     if not opts.fixed:
         return None
     tab = explicit_tableau(opts.solver)
@@ -295,7 +296,8 @@ def _rolled_flow_map(model, opts: IntegratorOptions, t0: float, fraction: float,
 
     def T(u, params):
         t1 = t0 + fraction * 2.0 * jnp.pi / model.forcing_frequency(params)
-        y1 = fixed_step_solve(model.vector_field, t0, t1, u, params, n_steps, tab, rolled=True)
+        y1 = fixed_step_solve(model.vector_field, t0, t1, u, params, n_steps, tab, rolled=True,
+                              switch=model_switch(model, u, params))
         st = jnp.where(jnp.all(jnp.isfinite(y1)), Status.SUCCESS, Status.NONFINITE).astype(jnp.int32)
         return sign * y1, st
 

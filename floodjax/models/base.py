@@ -411,6 +411,28 @@ class AbstractFlowModel(_AbstractModel):
         step. Traceable; `u0`, `u1` (n,), returns (n, n) or ``None``."""
         return None
 
+    def switching_function(self, u, params):
+        """g(u) of a surface g = 0 across which the vector field jumps, as a scalar
+        (traceable); ``None`` (this default) for a model whose field is continuous.
+
+        A model that returns a value also implements :meth:`vector_field_on_side`. The
+        fixed-step solves of Poincaré maps, Newton and continuation
+        (:func:`floodjax.flow.fixed_step_solve`) then locate the crossing inside each step
+        that makes g change sign and integrate each side's smooth field up to the surface
+        and from it, so the map keeps the method's order and its derivatives the saltation
+        term (Leine & Nijmeijer 2004, *Dynamics and Bifurcations of Non-Smooth Mechanical
+        Systems*, §2.5). Whether the hook exists is decided when tracing: for a model
+        without it nothing changes. `u` (n,), returns a scalar or ``None``."""
+        return None
+
+    def vector_field_on_side(self, t, u, params, side):
+        """The smooth extension of the vector field of one side of the switching surface
+        (:meth:`switching_function`) to states near it on both sides: `side` a traced
+        bool, True for the side g > 0. Only used by models that declare a switching
+        function; this default is :meth:`vector_field` (right only for a field that does
+        not jump)."""
+        return self.vector_field(t, u, params)
+
     def forcing_frequency(self, params):
         """Angular frequency Ω [rad/s] of the periodic forcing (the parameter named by
         ``frequency_parameter``), or ``None`` (autonomous)."""

@@ -817,6 +817,20 @@ class BoxShip(_AbstractBoxShip):
         """tr ∂F/∂u in closed form (:func:`explicit_divergence`); NaN outside the valid range."""
         return jnp.where(self._valid(u, p), explicit_divergence(u, p), jnp.nan)
 
+    def switching_function(self, u, params):
+        """g = |χ| − χ* (:meth:`AbstractFlowModel.switching_function`): the water section
+        is a trapezoid for g < 0 and a triangle for g > 0, χ* = arctan(2 d_w / b_w); the
+        field jumps across g = 0 when χ̇ ≠ 0 (see :meth:`saltation`)."""
+        return jnp.abs(u[1]) - jnp.arctan(2.0 * params.d_w / params.b_w)
+
+    def vector_field_on_side(self, t, u, params, side):
+        """F(t, u) with the water section of one side of χ* (`side` True: the triangle,
+        False: the trapezoid) at any χ, each regime's closed form continued smoothly past
+        χ* (:func:`explicit_field_on_side`); NaN outside the valid range. Equal to
+        :meth:`vector_field` on its own side of χ*."""
+        return jnp.where(self._valid(u, params),
+                         explicit_field_on_side(self.forcing(t, params), u, params, side), jnp.nan)
+
 
 class BoxShipLagrangian(_AbstractBoxShip):
     """The box-ship model with Lagrange's equations built by autodiff of K, P and D of eq.
@@ -830,3 +844,51 @@ class BoxShipLagrangian(_AbstractBoxShip):
 
     def vector_field_given_forcing(self, t, u, p, f):
         return jnp.where(self._valid(u, p), _lagrangian_field_given_forcing(f, u, p), jnp.nan)
+
+
+# ----------------------------------------------------------------------------- one side of χ*
+def _section_branch(t, b, d, tri):
+    """(ξ, η, w, m) of :func:`_section` with the regime given (`tri`: a traced bool, True
+    for the triangle) instead of chosen by |t| > t*: each regime's closed form continued
+    past t* = 2d/b, smooth on both sides (the triangle's |t| clamped to ≥ t*/2, far from
+    the states a step near t* visits). Equal to :func:`_section` on its own side."""
+    t_star = 2.0 * d / b
+    sgn = jnp.where(t >= 0, 1.0, -1.0)
+    a = jnp.maximum(jnp.abs(t), 0.5 * t_star)
+    ts = sgn * a
+    k = jnp.sqrt(2.0 * b * d)
+    r = jnp.sqrt(a)
+    c = b * b / (12.0 * d)
+    xi = jnp.where(tri, sgn * (0.5 * b - k / (3.0 * r)), c * t)
+    eta = jnp.where(tri, k * r / 3.0, 0.5 * d + 0.5 * c * t * t)
+    w = jnp.where(tri, k / (6.0 * a * r), c)
+    m = jnp.where(tri, 1.5 * (ts - 1.0 / ts), 3.0 * t)
+    return xi, eta, w, m
+
+
+def explicit_field_on_side(f, u, p: BoxShipParams, tri):
+    """:func:`explicit_field_given_forcing` with the water section's regime given (`tri`:
+    True for the triangle, |χ| > χ*) instead of chosen by χ: the smooth field of one side
+    of the section change, which the event-located fixed steps integrate up to χ* and from
+    it (:meth:`BoxShip.switching_function`, :func:`floodjax.flow.fixed_step_solve`). The
+    hull's section is as in the plain field: its regime change at tan φ* = 2 d_s/b_s
+    leaves the field continuously differentiable (only the centre of buoyancy enters, and
+    its rate along the waterline is continuous), so it needs no event."""
+    phi, chi, dphi, dchi = u[0], u[1], u[2], u[3]
+    sp, cp = jnp.sin(phi), jnp.cos(phi)
+    sc, cc = jnp.sin(chi), jnp.cos(chi)
+    ik = 1.0 / p.kappa
+    xb, eb, _, _ = _section(sp / cp, p.b_s, p.d_s)
+    xw, ew, w, m = _section_branch(sc / cc, p.b_w, p.d_w, tri)
+    mu = w * ik / (cc * cc * cc)
+    g = _Sections(sp, cp, sc, cc, xb * ik, (eb - p.KG) * ik, xw * ik, (p.h_w + ew - p.KG) * ik, mu, mu * m)
+    rho = p.rho
+    (q1, q2, q3), (dq1, dq2, dq3) = _water_inertia(g)
+    r1, r2 = _restoring(g, p)
+    h1 = rho * (dq1 * dphi * dchi + dq2 * dchi * dchi)
+    h2 = 0.5 * rho * (-dq1 * dphi * dphi + dq3 * dchi * dchi)
+    b1 = f - p.nu_s * dphi - h1 - r1
+    b2 = -p.nu_w * dchi - h2 - r2
+    m11, m12, m22 = 1.0 + rho * q1, rho * q2, rho * q3
+    inv_det = 1.0 / (m11 * m22 - m12 * m12)
+    return jnp.stack([dphi, dchi, (m22 * b1 - m12 * b2) * inv_det, (m11 * b2 - m12 * b1) * inv_det])
