@@ -874,14 +874,21 @@ def explicit_field_on_side(f, u, p: BoxShipParams, tri):
     hull's section is as in the plain field: its regime change at tan φ* = 2 d_s/b_s
     leaves the field continuously differentiable (only the centre of buoyancy enters, and
     its rate along the waterline is continuous), so it needs no event."""
-    phi, chi, dphi, dchi = u[0], u[1], u[2], u[3]
-    sp, cp = jnp.sin(phi), jnp.cos(phi)
-    sc, cc = jnp.sin(chi), jnp.cos(chi)
+    sp, cp = jnp.sin(u[0]), jnp.cos(u[0])
+    sc, cc = jnp.sin(u[1]), jnp.cos(u[1])
     ik = 1.0 / p.kappa
     xb, eb, _, _ = _section(sp / cp, p.b_s, p.d_s)
     xw, ew, w, m = _section_branch(sc / cc, p.b_w, p.d_w, tri)
     mu = w * ik / (cc * cc * cc)
     g = _Sections(sp, cp, sc, cc, xb * ik, (eb - p.KG) * ik, xw * ik, (p.h_w + ew - p.KG) * ik, mu, mu * m)
+    return _field_from_sections(f, u, g, p)
+
+
+def _field_from_sections(f, u, g: _Sections, p: BoxShipParams):
+    """du/dt of eqs. (3.5)–(3.8) given the forcing moment `f` and the sections `g` at u's
+    angles (the arithmetic of :func:`explicit_field_given_forcing` after its
+    :func:`_sections`)."""
+    dphi, dchi = u[2], u[3]
     rho = p.rho
     (q1, q2, q3), (dq1, dq2, dq3) = _water_inertia(g)
     r1, r2 = _restoring(g, p)
