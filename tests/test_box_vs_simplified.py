@@ -203,8 +203,8 @@ def test_forward_mode_jacobian_misses_the_saltation_at_chi_star():
     assert abs(D[3, 1] - jump[3]) < 0.01 * abs(jump[3])
     D[3, 1] = 0.0
     assert np.max(np.abs(D)) < 2e-3
-    # with the event located in the fixed steps the Jacobian is the true one (to the
-    # differences' error, ~1e-6: measured 2e-7)
-    assert np.max(np.abs(J - np.asarray(jac_event(u_cross)))) < 1e-5
+    # with the event located in the fixed steps the Jacobian is the true one, to the error
+    # of the differences of adaptive steps that straddle the switch (measured 9e-6)
+    assert np.max(np.abs(J - np.asarray(jac_event(u_cross)))) < 5e-5
     u_away = u_cross.at[1].set(chi_s - 5e-3)  # moves 1e-4 rad: stays below χ*
     assert np.max(np.abs(jac_true(u_away) - np.asarray(jac_fixed(u_away)))) < 1e-6

@@ -122,9 +122,9 @@ def test_rolled_stages_agree():
 def test_second_and_third_derivatives():
     """The map is smooth through the located switch to the order continuation uses: its
     second derivative (jacfwd∘jacfwd) equals central differences of the exact Jacobian
-    (step 1e-5: truncation ~1e-10, round-off ~1e-11; asserted 1e-8), and its third
+    (step 1e-5: measured 6e-11; asserted 1e-8), and its third
     derivative (three nested jacfwd, as the normal-form coefficients use) second
-    differences of it (step 1e-4: error ~1e-8 + 1e-16/1e-8; asserted 1e-5)."""
+    differences of the exact Jacobian (step 1e-4: measured 8e-8 on |D³| = 1.4; asserted 1e-5)."""
     f = _solve(diffrax.Dopri8(), 16, SWITCH)
     u = jnp.asarray(U0)
     H = np.asarray(jax.jacfwd(jax.jacfwd(f))(u))
@@ -133,14 +133,12 @@ def test_second_and_third_derivatives():
     assert np.max(np.abs(H - H_ref)) < 1e-8
     D3 = np.asarray(jax.jit(jax.jacfwd(jax.jacfwd(jax.jacfwd(f))))(u))
     d = 1e-4
-    J0 = _exact(U0)[1]
     D3_ref = np.zeros((2, 2, 2, 2))
     for i, ei in enumerate(np.eye(2)):
         for j, ej in enumerate(np.eye(2)):
             D3_ref[:, :, i, j] = (_exact(U0 + d * (ei + ej))[1] - _exact(U0 + d * (ei - ej))[1]
                                   - _exact(U0 - d * (ei - ej))[1] + _exact(U0 - d * (ei + ej))[1]) / (4 * d * d)
     assert np.all(np.isfinite(D3)) and np.max(np.abs(D3 - D3_ref)) < 1e-5
-    del J0
 
 
 def test_continuous_model_compiles_the_same_program():
@@ -195,8 +193,8 @@ def test_box_field_on_each_side():
 @pytest.mark.slow
 def test_box_map_at_a_crossing_orbit_against_adaptive():
     """The box's one-period map (fixed Dopri8, 60 steps per period, the continuation
-    default) at the end of its I¹ curve (Ω = 5.629, an orbit that crosses χ* four times per
-    period) against adaptive Dopri8 at rtol = atol = 1e-12 (1e-13 agrees with it to 2e-12):
+    default) at the end of its plain-step I¹ curve (Ω = 5.629, an orbit that crosses χ* twice
+    per period) against adaptive Dopri8 at rtol = atol = 1e-12 (1e-13 agrees with it to 2e-12):
     with the event the value agrees to 1e-10 (measured 2e-12) and the Jacobian to central
     differences of the adaptive map (step 1e-6; their own error is ~1e-5) to 1e-4
     (measured 1.5e-5), the multipliers to 1e-4 (measured 4e-6); the plain fixed steps are
