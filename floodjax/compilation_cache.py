@@ -267,3 +267,20 @@ def persistent_filter_jit(fun, name: str):
     call.__wrapped__ = fun
     call.__doc__ = fun.__doc__
     return call
+
+
+_OPTION_JITS: dict = {}
+
+
+def filter_jit_with_options(fun, compiler_options: Optional[dict] = None):
+    """``equinox.filter_jit(fun, compiler_options=...)``, made once per (function, set of
+    XLA compile options) and reused (``None`` or ``{}``: JAX's defaults). For kernels that
+    compile with a measured per-program choice such as
+    :func:`floodjax.lyapunov.lanes.lane_compiler_options`."""
+    import equinox as eqx
+
+    opts = tuple(sorted((compiler_options or {}).items()))
+    key = (fun, opts)
+    if key not in _OPTION_JITS:
+        _OPTION_JITS[key] = eqx.filter_jit(fun, compiler_options=dict(opts)) if opts else eqx.filter_jit(fun)
+    return _OPTION_JITS[key]

@@ -312,10 +312,12 @@ def test_t0_is_a_value_not_a_compile_time_constant_and_stats():
     array), and the result's stats say how much work was done (points, periods,
     Runge–Kutta steps per point); the summary gives only angle states in degrees (none
     for the linear oscillator, whose states are x and v)."""
-    from floodjax.lyapunov.flow_kernel import _spectrum_jit_default, _spectrum_jit_legacy
+    from floodjax.compilation_cache import filter_jit_with_options
+    from floodjax.lyapunov.flow_kernel import _spectrum_call
+    from floodjax.lyapunov.lanes import LEGACY_CPU_EMITTERS
 
     def compiled():  # both compiled variants (lane_compiler_options picks one per model and k)
-        return _spectrum_jit_default._cached._cache_size() + _spectrum_jit_legacy._cached._cache_size()
+        return sum(filter_jit_with_options(_spectrum_call, o)._cached._cache_size() for o in (None, LEGACY_CPU_EMITTERS))
 
     m = fj.LinearOscillator()
     opts = LyapunovOptions(n_transient=10, n_average=300, steps_per_period=20)
@@ -337,8 +339,12 @@ def test_lane_compiler_options_choose_emitters_not_results():
     1e-12 1/s (round-off in the order of operations; the exponent itself is about -0.007 1/s), and
     the rule picks the options as documented (1 tangent: legacy; 4 on the flooded ship:
     default; 4 on the box: legacy)."""
-    from floodjax.lyapunov.flow_kernel import _spectrum_jit_default, _spectrum_jit_legacy
+    from floodjax.compilation_cache import filter_jit_with_options
+    from floodjax.lyapunov.flow_kernel import _spectrum_call
     from floodjax.lyapunov.lanes import LEGACY_CPU_EMITTERS, lane_compiler_options, lane_integrator_from_options
+
+    _spectrum_jit_default = filter_jit_with_options(_spectrum_call, None)
+    _spectrum_jit_legacy = filter_jit_with_options(_spectrum_call, LEGACY_CPU_EMITTERS)
 
     m, box = fj.FloodedShip(), fj.BoxShip()
     assert lane_compiler_options(m, 1) == LEGACY_CPU_EMITTERS and lane_compiler_options(m, 4) is None

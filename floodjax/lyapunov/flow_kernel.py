@@ -16,13 +16,13 @@ from typing import Callable, Optional
 import jax
 import jax.numpy as jnp
 import numpy as np
-import equinox as eqx
 from jaxtyping import ArrayLike
 
+from ..compilation_cache import filter_jit_with_options
 from ..models.base import AbstractFlowModel, AbstractParams, as_real_array, params_are_concrete
 from ..status import Status, raise_if_failed
 from .failures import explain_lane_failures
-from .lanes import LEGACY_CPU_EMITTERS, LaneIntegrator, batch_size, lane_compiler_options, lane_integrator_from_options
+from .lanes import LaneIntegrator, batch_size, lane_compiler_options, lane_integrator_from_options
 from .options import LyapunovOptions, history_blocks
 from .qr import reorthonormalize
 from .results import LyapunovSpectrum
@@ -110,14 +110,9 @@ def _spectrum_call(system, params, u0, k, n_transient, n_align, n_average, histo
     return out
 
 
-_spectrum_jit_default = eqx.filter_jit(_spectrum_call)
-_spectrum_jit_legacy = eqx.filter_jit(_spectrum_call, compiler_options=dict(LEGACY_CPU_EMITTERS))
-
-
 def _spectrum_jit(system, params, u0, k, *args):
     """The compiled spectrum kernel, with :func:`~floodjax.lyapunov.lanes.lane_compiler_options`."""
-    fn = _spectrum_jit_legacy if lane_compiler_options(system.model, k) else _spectrum_jit_default
-    return fn(system, params, u0, k, *args)
+    return filter_jit_with_options(_spectrum_call, lane_compiler_options(system.model, k))(system, params, u0, k, *args)
 
 
 def default_state(model, params) -> np.ndarray:

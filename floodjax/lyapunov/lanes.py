@@ -274,8 +274,11 @@ class LaneIntegrator(eqx.Module):
 
     def guard(self, u):
         """NaN for lanes that are non-finite or beyond `max_abs` (they stay NaN)."""
-        bad = ~jnp.all(jnp.isfinite(u) & (jnp.abs(u) <= self.max_abs), axis=0)
-        return jnp.where(bad, jnp.nan, u)
+        return jnp.where(self._good(u), u, jnp.nan)
+
+    def _good(self, u):
+        """(B,) bool: the lanes of `u` (n, B) that are finite and within `max_abs`."""
+        return jnp.all(jnp.isfinite(u) & (jnp.abs(u) <= self.max_abs), axis=0)
 
     # ---------------------------------------------------------------- failure tracking
     @staticmethod
@@ -288,7 +291,7 @@ class LaneIntegrator(eqx.Module):
         started at `u_prev`, recording lanes that fail in this period in `fail` (and,
         with `ok` (B,) bool, lanes whose other quantities, e.g. tangents, failed).
         Returns (guarded state, updated record)."""
-        good = jnp.all(jnp.isfinite(u_new) & (jnp.abs(u_new) <= self.max_abs), axis=0)
+        good = self._good(u_new)
         if ok is not None:
             good = good & ok
         newly = ~good & (fail.period < 0)
@@ -413,45 +416,15 @@ class LaneIntegrator(eqx.Module):
 
     def run(self, params, u, n: int, forcing=None):
         """`n` periods of the state alone from `u` (n_state, B); returns the final
-        (guarded) state."""
-        if n == 0:
-            return u
-        tau, h = self.period_and_step(params)
-        if forcing is None:
-            forcing = self.forcing(params, u)
-        field = self.state_field(params, h, forcing)
-
-        def body(u, _):
-            return self.guard(self.advance(field, u, params, h, forcing)), None
-
-        u, _ = jax.lax.scan(body, u, None, length=n)
-        return u
-
-    def samples(self, params, u, n: int, forcing=None):
-        """`n` stroboscopic samples u(t0 + m τ), m = 1..n, from u(t0) = `u`:
-        array (n, n_state, B)."""
-        tau, h = self.period_and_step(params)
-        if forcing is None:
-            forcing = self.forcing(params, u)
-        field = self.state_field(params, h, forcing)
-
-        def body(u, _):
-            u = self.guard(self.advance(field, u, params, h, forcing))
-            return u, u
-
-        _, us = jax.lax.scan(body, u, None, length=n)
-        return us
+        (guarded) state (:meth:`run_tracked` without the record)."""
+        return self.run_tracked(params, u, n, self.no_failures(u), 0, forcing)[0]
 
     def stroboscopic(self, params, u0, n_transient: int, n_samples: int):
         """The stroboscopic sampler: `n_samples` samples after `n_transient` periods,
         (n_samples, n_state, B); sample 0 is the state after the transient (`u0` itself
-        when `n_transient` is 0), sample m the state m periods later."""
-        forcing = self.forcing(params, u0)
-        u = self.run(params, u0, n_transient, forcing)
-        if n_samples == 1:
-            return u[None]
-        rest = self.samples(params, u, n_samples - 1, forcing)
-        return jnp.concatenate([u[None], rest], axis=0)
+        when `n_transient` is 0), sample m the state m periods later
+        (:meth:`stroboscopic_tracked` without the record)."""
+        return self.stroboscopic_tracked(params, u0, n_transient, n_samples)[0]
 
 
 #: XLA:CPU compile options of the lane kernels where they measured faster: XLA's older

@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import ArrayLike
 
+from ..compilation_cache import filter_jit_with_options
 from ..io import LockError, dumps
 from ..lyapunov.flow_kernel import default_state
 from ..models.base import AbstractFlowModel, AbstractMapModel, AbstractParams, as_real_array
@@ -201,20 +202,10 @@ def _call_kernel(kernel, params, u0):
     return kernel(params, u0)
 
 
-_run_kernel = eqx.filter_jit(_call_kernel)
-_JITS_WITH_OPTIONS: dict = {}
-
-
 def _kernel_runner(quantity: ScanQuantity, model, n: int):
-    """The jitted chunk runner: with the quantity's XLA compile options
-    (:meth:`ScanQuantity.compiler_options`), one jitted function per set of options."""
-    opts = quantity.compiler_options(model, n)
-    if not opts:
-        return _run_kernel
-    key = tuple(sorted(opts.items()))
-    if key not in _JITS_WITH_OPTIONS:
-        _JITS_WITH_OPTIONS[key] = eqx.filter_jit(_call_kernel, compiler_options=dict(opts))
-    return _JITS_WITH_OPTIONS[key]
+    """The jitted chunk runner, with the quantity's XLA compile options
+    (:meth:`ScanQuantity.compiler_options`)."""
+    return filter_jit_with_options(_call_kernel, quantity.compiler_options(model, n))
 
 
 class _Chunks:
