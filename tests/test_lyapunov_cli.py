@@ -28,6 +28,7 @@ def test_cli_lyapunov_flooded_ship_text_and_plot(capsys, tmp_path):
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert len(out["exponents"]) == 4 and out["parameters"]["A1"] == 0.3
+    assert "warning" not in out  # sum and divergence agree (no too-coarse-steps warning)
     assert out["sum"] == pytest.approx(out["mean_divergence"], rel=1e-5)
     assert png.stat().st_size > 1000
 
@@ -56,3 +57,33 @@ def test_cli_scan_writes_data_and_heatmap_and_resumes(capsys, tmp_path):
     assert second["computed_points"] == 0 and second["max"] == first["max"]
     assert main(["scan", "--x", "Omega:3:4", "--out", str(tmp_path / "t")]) == 2
     assert "NAME:START:STOP:NUM" in capsys.readouterr().err
+
+
+def test_cli_lyapunov_box_uses_its_own_steps_and_warns_when_too_coarse(capsys):
+    """``floodjax lyapunov --model box_ship`` integrates a point as ``floodjax scan`` does
+    (the model's constant step across its section change, Tsit5:
+    ``BoxShip.scan_steps_per_period``), so the issue's A1 = 0.7 point no longer fails at
+    10 Dopri8 steps. At this chaotic point those 36 steps are still too coarse: the
+    exponents' sum and the mean divergence, which Liouville's theorem makes equal, differ
+    by 16–19 % (λ1 is 50 % high against 4× and 8× finer steps, measured), and the command
+    says so (a warning above the 1 % threshold) instead of printing plausible numbers
+    alone. The default flooded-ship point (sum and divergence agree to ~5e-6) gets none."""
+    import floodjax as fj
+    from floodjax.cli.commands.lyapunov import DIVERGENCE_MISMATCH_WARN, divergence_warning
+
+    m = fj.BoxShip()
+    steps = int(m.scan_steps_per_period(m.default_params(A1=0.7), {}))
+    assert main(["lyapunov", "--model", "box_ship", "--set", "A1=0.7", "--transient", "100", "--average", "150",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "SUCCESS"
+    rel = abs(out["sum"] - out["mean_divergence"]) / abs(out["mean_divergence"])
+    assert rel > 10 * DIVERGENCE_MISMATCH_WARN
+    assert f"{steps} tsit5 steps per period" in out["warning"] and f"--steps-per-period {4 * steps}" in out["warning"]
+
+    class Args:
+        steps_per_period, solver = 10, None
+
+    assert divergence_warning(-1.0, -1.0 * (1 + 0.5 * DIVERGENCE_MISMATCH_WARN), Args) is None
+    assert divergence_warning(-1.0, float("nan"), Args) is None
+    assert "10 dopri8 steps" in divergence_warning(-1.0, -1.2, Args)

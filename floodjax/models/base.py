@@ -504,8 +504,8 @@ class AbstractFlowModel(_AbstractModel):
 
     def scan_steps_per_period(self, params, points: dict) -> Optional[np.ndarray]:
         """Fixed steps per forcing period for each point of a Lyapunov scan, when one
-        number for the whole grid does not fit the model (``floodjax scan`` asks when
-        ``--steps-per-period`` is not given; :func:`floodjax.scan.parameter_scan` takes
+        number for the whole grid does not fit the model (``floodjax scan``, and
+        ``floodjax lyapunov`` for its one point, ask when ``--steps-per-period`` is not given; :func:`floodjax.scan.parameter_scan` takes
         the result as its `steps_per_period`); ``None`` (this default): one number for
         every point (:meth:`steps_per_period`). The box ship overrides it: a constant
         step across Ω, since fixed steps across its water's section change need it.

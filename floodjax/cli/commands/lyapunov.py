@@ -28,8 +28,9 @@ def add_lyapunov_arguments(p, *, transient: int = 200, average: int = 500) -> No
     g.add_argument("--align", type=int, default=10, help="periods of basis alignment before averaging (default 10)")
     g.add_argument("--steps-per-period", type=int, default=None,
                    help="fixed Runge–Kutta steps per forcing period / per --interval (default: the model's "
-                   "choice from its one-period accuracy check, model.steps_per_period; 10 for models "
-                   "that state none)")
+                   "own choice, model.scan_steps_per_period (the box ship: a constant step across its section "
+                   "change, with tsit5) or its one-period accuracy check, model.steps_per_period; 10 for "
+                   "models that state none)")
     g.add_argument("--solver", default=None, choices=_SOLVERS,
                    help="Runge–Kutta tableau (default dopri8; tsit5 for a box-ship scan, see floodjax scan)")
     g.add_argument("--interval", type=float, default=1.0,
@@ -59,6 +60,52 @@ def resolve_steps_per_period(args, model, params_list) -> int:
                  if isinstance(model, AbstractFlowModel) else [])
         args.steps_per_period = max([DEFAULT_LYAPUNOV_STEPS, *(int(n) for n in asked if n is not None)])
     return args.steps_per_period
+
+
+def model_steps_per_point(args, model, params, points: dict):
+    """The model's own fixed steps per period for the Lyapunov paths at `points`
+    (``{name: array}`` of the varied parameters; ``{}``: the point `params` itself), from
+    :meth:`~floodjax.models.base.AbstractFlowModel.scan_steps_per_period`, when
+    ``--steps-per-period`` is not given; its solver (``model.scan_solver``) is then the
+    default of ``--solver``. ``None`` when the user chose the steps, for map models and
+    for models that state no per-point choice. The one rule behind ``floodjax lyapunov``
+    and ``floodjax scan``, so a point of a scan and the same point alone are integrated
+    alike."""
+    from ...models.base import AbstractFlowModel
+
+    if args.steps_per_period is not None or not isinstance(model, AbstractFlowModel):
+        return None
+    per = model.scan_steps_per_period(params, points)
+    if per is None:
+        return None
+    if args.solver is None:
+        args.solver = model.scan_solver
+    return np.asarray(per)
+
+
+#: relative difference between the exponents' sum and the time-averaged divergence above
+#: which the lyapunov command warns (chosen: at converged steps the two agree to 1e-6–4e-3
+#: on the flooded ship and the box ship; the box at A1 = 0.7, Ω = 3.5 with 36 Tsit5 steps per
+#: period differs by 0.16 while its λ1 is 50 % high against 4× and 8× finer steps)
+DIVERGENCE_MISMATCH_WARN = 1e-2
+
+
+def divergence_warning(total, mean_divergence, args):
+    """The warning text when the exponents' sum and the time-averaged divergence of the
+    vector field disagree by more than :data:`DIVERGENCE_MISMATCH_WARN` (relative), else
+    ``None``. For a flow the phase volume contracts at the mean divergence (Liouville), so
+    the sum of all exponents equals it; a fixed-step integration too coarse for the motion
+    breaks that first, and the exponents themselves are then not to be trusted."""
+    if not (np.isfinite(total) and np.isfinite(mean_divergence)):
+        return None
+    rel = abs(total - mean_divergence) / max(abs(mean_divergence), 1e-300)
+    if rel <= DIVERGENCE_MISMATCH_WARN:
+        return None
+    n = args.steps_per_period
+    return (f"the exponents' sum differs from the time-averaged divergence by {100 * rel:.1f} % (they must agree: "
+            f"the phase volume contracts at the mean divergence), so {n} {args.solver or 'dopri8'} steps per period "
+            f"are too coarse for this motion and the exponents are not reliable; rerun with more, e.g. "
+            f"--steps-per-period {4 * n}")
 
 
 def failure_report(model, params, u0, args):
@@ -136,6 +183,9 @@ def run(args) -> int:
     if is_map:
         res = map_lyapunov_spectrum(model, params, u0, options=map_lyapunov_options(args))
     else:
+        own = model_steps_per_point(args, model, params, {})
+        if own is not None:
+            args.steps_per_period = int(own.max())
         resolve_steps_per_period(args, model, [params])
         opts = lyapunov_options(args, divergence=not args.no_divergence)
         res = lyapunov_spectrum(model, params, u0, options=opts)
@@ -155,6 +205,10 @@ def run(args) -> int:
         # last valid state; result["explanation"]: the adaptive re-run of explain_failure
         result["explanation"] = {"reason": report.reason.name, "time": report.time, "period": report.period,
                                  "state": [float(x) for x in report.state], "message": report.message}
+    warning = (divergence_warning(summary["sum"], summary["mean_divergence"], args)
+               if ok and "mean_divergence" in summary else None)
+    if warning:
+        result["warning"] = warning
     if args.json:
         print_json(result)
         return 0 if ok else 1
@@ -171,6 +225,8 @@ def run(args) -> int:
         md = summary["mean_divergence"]
         rel = abs(summary["sum"] - md) / max(abs(md), 1e-300)
         print(f"  time-averaged divergence = {md: .6f} (relative difference {rel:.1e})")
+        if warning:
+            print(f"  WARNING: {warning}")
     dky = summary["kaplan_yorke_dimension"]
     if not is_map and model.forcing_frequency(params) is not None:
         # the state-space exponents; the forced flow's attractor in (u, t) has one more

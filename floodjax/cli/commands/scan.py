@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common import CLIError, add_json_argument, add_model_arguments, print_json, progress, resolve_model_and_params
-from .lyapunov import add_lyapunov_arguments, lyapunov_options, resolve_steps_per_period
+from .lyapunov import add_lyapunov_arguments, lyapunov_options, model_steps_per_point, resolve_steps_per_period
 from ...io import save_figure
 
 
@@ -160,17 +160,12 @@ def run(args) -> int:
                            f"{', '.join(names)}")
     corners = [params.replace(**{x[0]: float(a), y[0]: float(b)}) for a in (x[1][0], x[1][-1]) for b in (y[1][0], y[1][-1])]
     per_point = None
-    if args.steps_per_period is None and args.quantity in ("lambda1", "spectrum"):
-        from ...models.base import AbstractFlowModel
-
-        if isinstance(model, AbstractFlowModel):  # fixed steps per period: flows only
-            X, Y = np.meshgrid(x[1], y[1])
-            per_point = model.scan_steps_per_period(params, {x[0]: X, y[0]: Y})
+    if args.quantity in ("lambda1", "spectrum"):
+        X, Y = np.meshgrid(x[1], y[1])
+        per_point = model_steps_per_point(args, model, params, {x[0]: X, y[0]: Y})
     resolve_steps_per_period(args, model, corners)
     if per_point is not None:
         args.steps_per_period = int(per_point.max())
-        if args.solver is None:
-            args.solver = model.scan_solver
     if args.quantity in ("lambda1", "spectrum"):
         opts = lyapunov_options(args)
         quantity = LargestExponent(opts) if args.quantity == "lambda1" else Spectrum(opts)
